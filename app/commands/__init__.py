@@ -1,0 +1,1 @@
+"""Subcommands of ``shaftlab``; see :mod:`app.cli` for the module contract."""

@@ -1,0 +1,70 @@
+"""Service settings: one pydantic-settings class, read from the environment.
+
+Every variable may also be given with the ``SHAFTLAB_`` prefix stripped, as the
+names below show (``DATABASE_URL``, ``BROKER_URL`` ...), so the usual deployment
+variables work unchanged.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_file=".env", env_file_encoding="utf-8", extra="ignore")
+
+    data_dir: Path = Field(default=Path("data"), description="Where the embedded SQLite file and queue live")
+    database_url: str | None = Field(
+        default=None,
+        description="SQLAlchemy URL; default sqlite:///<data_dir>/shaftlab.db. "
+        "postgresql+psycopg://user@host/db switches to PostgreSQL.",
+    )
+    broker_url: str | None = Field(
+        default=None,
+        description="Celery broker; default: the embedded filesystem transport under <data_dir>/queue. "
+        "redis://127.0.0.1:6379/0 in production.",
+    )
+    host: str = "127.0.0.1"
+    port: int = 8000
+    secret_key: str | None = Field(default=None, description="Signs session cookies; generated into data_dir if unset")
+    cookie_secure: bool = Field(default=False, description="Set the Secure flag on cookies (behind HTTPS)")
+    session_ttl_hours: int = 12
+
+    max_upload_bytes: int = 1024 * 1024
+    max_csv_rows: int = 10_000
+    max_json_depth: int = 32
+    max_bulk_shafts: int = 1000
+    write_rate_per_minute: int = 600
+    job_rate_per_minute: int = 60
+
+    max_trials_per_study: int = 20_000
+    max_sweep_points: int = 10_000
+    max_swing_duration_s: float = 2.0
+
+    job_heartbeat_s: float = 5.0
+    job_stale_after_s: float = 60.0
+    job_max_attempts: int = 3
+    embedded_worker: bool = Field(default=True, description="`shaftlab serve` also runs one worker process")
+
+    @property
+    def resolved_database_url(self) -> str:
+        if self.database_url:
+            return self.database_url
+        return f"sqlite:///{(self.data_dir / 'shaftlab.db').resolve()}"
+
+    @property
+    def resolved_broker_url(self) -> str:
+        return self.broker_url or "filesystem://"
+
+    @property
+    def is_sqlite(self) -> bool:
+        return self.resolved_database_url.startswith("sqlite")
+
+
+@lru_cache
+def get_settings() -> Settings:
+    return Settings()
