@@ -7,14 +7,71 @@ domain add their module here with a one-line edit.
 from __future__ import annotations
 
 import importlib
+import math
+from pathlib import Path
+from typing import Any
 
-from fastapi import FastAPI
+from fastapi import FastAPI, Request
+from fastapi.encoders import jsonable_encoder
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from fastapi.staticfiles import StaticFiles
+
+from app.core.limits import RequestLimits
+from app.core.settings import get_settings
+from app.shafts.errors import ConflictError, InputError, NotFoundError
 
 ROUTER_MODULES: tuple[str, ...] = (
+    "app.labs.routes",
+    "app.audit.routes",
+    "app.shafts.routes",
+    "app.analyses.routes",
+    "app.jobs.routes",
 )
+
+FRONTEND_DIR = Path(__file__).resolve().parent.parent / "frontend"
+# Paths whose bodies may exceed max_upload_bytes (a whole rack in one request).
+LARGE_BODY_PATHS = ("/api/v1/shafts/bulk",)
+
+
+def _json_safe(value: Any) -> Any:
+    """Echoed input without NaN/inf (not JSON) and without long echoes of a whole body."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_safe(v) for v in value]
+    return value
+
+
+def _install_error_handlers(app: FastAPI) -> None:
+    """Domain errors -> 4xx in FastAPI's ``{"detail": [...]}`` shape, naming the field and the reason."""
+
+    @app.exception_handler(RequestValidationError)
+    async def _validation_error(_request: Request, exc: RequestValidationError) -> JSONResponse:
+        detail = []
+        for err in jsonable_encoder(exc.errors()):
+            if "input" in err and len(repr(err["input"])) > 200:
+                err.pop("input")
+            detail.append(_json_safe(err))
+        return JSONResponse({"detail": detail}, status_code=422)
+
+    @app.exception_handler(InputError)
+    async def _input_error(_request: Request, exc: InputError) -> JSONResponse:
+        return JSONResponse({"detail": [exc.to_detail()]}, status_code=422)
+
+    @app.exception_handler(NotFoundError)
+    async def _not_found(_request: Request, exc: NotFoundError) -> JSONResponse:
+        return JSONResponse({"detail": str(exc)}, status_code=404)
+
+    @app.exception_handler(ConflictError)
+    async def _conflict(_request: Request, exc: ConflictError) -> JSONResponse:
+        return JSONResponse({"detail": [exc.to_detail()]}, status_code=409)
 
 
 def create_app() -> FastAPI:
+    settings = get_settings()
     app = FastAPI(
         title="ShaftLab",
         version="0.1.0",
@@ -30,6 +87,18 @@ def create_app() -> FastAPI:
     for name in ROUTER_MODULES:
         module = importlib.import_module(name)
         app.include_router(module.router)
+    _install_error_handlers(app)
+
+    def body_limit(path: str) -> int:
+        if path in LARGE_BODY_PATHS:
+            return settings.max_bulk_bytes
+        return settings.max_upload_bytes
+
+    app.add_middleware(RequestLimits, max_body_bytes=body_limit, max_json_depth=settings.max_json_depth)
+
+    # UI (issue 7): the static frontend at "/", mounted last so the /api/v1 routes win.
+    if (FRONTEND_DIR / "index.html").is_file():
+        app.mount("/", StaticFiles(directory=FRONTEND_DIR, html=True), name="frontend")
     return app
 
 

@@ -38,6 +38,8 @@ class Settings(BaseSettings):
     max_csv_rows: int = 10_000
     max_json_depth: int = 32
     max_bulk_shafts: int = 1000
+    max_bulk_bytes: int = Field(default=16 * 1024 * 1024,
+                                description="Body limit of POST /api/v1/shafts/bulk (a whole rack with its EI points)")
     write_rate_per_minute: int = 600
     job_rate_per_minute: int = 60
 
@@ -49,6 +51,16 @@ class Settings(BaseSettings):
     job_stale_after_s: float = 60.0
     job_max_attempts: int = 3
     embedded_worker: bool = Field(default=True, description="`shaftlab serve` also runs one worker process")
+    # Jobs (issue 4). A chunk is one Celery task; its limits bound any single piece of work.
+    job_queue: str = Field(default="shaftlab", description="Celery queue name; also the Redis key prefix")
+    job_reaper_interval_s: float = Field(default=5.0, description="How often each worker's reaper looks for "
+                                         "stale or unpublished jobs")
+    job_chunk_soft_time_limit_s: float = Field(default=600.0, description="Soft limit of one chunk: the "
+                                               "chunk fails with a clear error")
+    job_chunk_time_limit_s: float = Field(default=660.0, description="Hard limit of one chunk: the worker "
+                                          "child is killed")
+    broker_visibility_timeout_s: float = Field(default=7200.0, description="Redis redelivers an unacked "
+                                               "message after this; must exceed the hard chunk limit")
 
     @property
     def resolved_database_url(self) -> str:

@@ -71,7 +71,8 @@ class RateCounter(Base):
     """Fixed-window request counters per principal and bucket, shared by every API process."""
 
     __tablename__ = "rate_counters"
-    __table_args__ = (UniqueConstraint("principal", "bucket", "window_start"),)
+    # Named as in migration 0001_identity; the upsert's ON CONFLICT targets it.
+    __table_args__ = (UniqueConstraint("principal", "bucket", "window_start", name="uq_rate_counters_principal"),)
 
     id: Mapped[int] = mapped_column(primary_key=True)
     principal: Mapped[str] = mapped_column(String(64))

@@ -33,7 +33,7 @@ R_WATER_VAPOUR_J_KG_K = 461.495
 SEA_LEVEL_PRESSURE_PA = 101325.0
 
 _DATA_DIR = Path(__file__).with_name("data")
-DEFAULT_COEFFICIENT_SET = "nathan_libgolf"
+DEFAULT_COEFFICIENT_SET = "shaftlab_tour_fit"  # tuned to the PGA rows; see its "adjustment"
 
 
 class FlightInputError(ValueError):
@@ -143,8 +143,11 @@ class CoefficientSet:
     """One aerodynamic coefficient set read from ``data/flight_coefficients.json``.
 
     Drag forms: ``linear_spin`` ``Cd = cd0 + cd_spin S``; ``linear_spin_crisis`` the same above
-    ``re_high``, ``cd_low`` below ``re_low`` and linear in Re between (the drag crisis).
-    Lift forms: ``power`` ``Cl = a S^b``; ``saturating`` ``Cl = cl_max k S / (1 + k S)``.
+    ``re_high``, ``cd_low`` below ``re_low`` and linear in Re between (the drag crisis);
+    ``quadratic_re`` ``Cd = c0 Re^2 + c1 Re + c2`` with one coefficient triple below ``re_split``
+    (``low``) and one above (``high``).
+    Lift forms: ``power`` ``Cl = a S^b``; ``saturating`` ``Cl = cl_max k S / (1 + k S)``;
+    ``quadratic`` ``Cl = c2 S^2 + c1 S``.
     Spin decay: ``smits`` ``dw/dt = -k (V / r) w``; ``exponential`` ``dw/dt = -rate w``.
     """
 
@@ -157,6 +160,10 @@ class CoefficientSet:
 
     def cd(self, s: float, re: float) -> float:
         d = self.drag
+        if d["form"] == "quadratic_re":
+            lo = re <= d["re_split"]
+            c = d["low"] if lo else d["high"]
+            return c[0] * re * re + c[1] * re + c[2]
         cd_high = d["cd0"] + d["cd_spin"] * s
         if d["form"] == "linear_spin" or re >= d["re_high"]:
             return cd_high
@@ -171,12 +178,15 @@ class CoefficientSet:
             return 0.0
         if lf["form"] == "power":
             return lf["a"] * s ** lf["b"]
+        if lf["form"] == "quadratic":
+            return lf["c2"] * s * s + lf["c1"] * s
         return lf["cl_max"] * lf["k"] * s / (1.0 + lf["k"] * s)
 
 
 _DRAG_FORMS = {"linear_spin": ("cd0", "cd_spin"),
-               "linear_spin_crisis": ("cd0", "cd_spin", "re_high", "re_low", "cd_low")}
-_LIFT_FORMS = {"power": ("a", "b"), "saturating": ("cl_max", "k")}
+               "linear_spin_crisis": ("cd0", "cd_spin", "re_high", "re_low", "cd_low"),
+               "quadratic_re": ("re_split",)}
+_LIFT_FORMS = {"power": ("a", "b"), "saturating": ("cl_max", "k"), "quadratic": ("c2", "c1")}
 _DECAY_FORMS = {"smits": ("k",), "exponential": ("rate_per_s",)}
 
 
@@ -187,6 +197,11 @@ def _check_form(name: str, part: str, spec: dict, forms: dict) -> None:
     for key in forms[form]:
         if not _finite(spec.get(key)):
             raise FlightInputError(f"coefficients.{name}.{part}.{key}", "must be a finite number")
+    if form == "quadratic_re":
+        for key in ("low", "high"):
+            c = spec.get(key)
+            if not (isinstance(c, list) and len(c) == 3 and all(_finite(x) for x in c)):
+                raise FlightInputError(f"coefficients.{name}.{part}.{key}", "must be three finite numbers")
 
 
 @lru_cache(maxsize=1)
@@ -400,7 +415,7 @@ def _hermite(p0, m0, p1, m1, h, tau):
 
 def simulate_flight(launch: Launch, air: AirConditions | None = None, ball: Ball | None = None, *,
                     coefficient_set: str | CoefficientSet = DEFAULT_COEFFICIENT_SET,
-                    dt_s: float = 0.02, max_time_s: float = 20.0,
+                    dt_s: float = 0.04, max_time_s: float = 20.0,
                     start_height_m: float = 0.0) -> FlightResult:
     """Fly a ball from its launch to its return to the launch height.
 
@@ -415,7 +430,7 @@ def simulate_flight(launch: Launch, air: AirConditions | None = None, ball: Ball
     coefficient_set : str or CoefficientSet
         A set name from ``data/flight_coefficients.json`` or a loaded set.
     dt_s : float
-        Fixed RK4 step, s.  0.02 s keeps the carry within about 1 cm of a tight adaptive solve
+        Fixed RK4 step, s.  0.04 s keeps the carry within 1 mm of a tight adaptive solve
         (tests/unit/test_flight.py).
     max_time_s : float
         Give up after this long (a ball that has not landed raises).
@@ -457,7 +472,7 @@ def simulate_flight(launch: Launch, air: AirConditions | None = None, ball: Ball
         new = [a + h / 6.0 * (b + 2.0 * c + 2.0 * d + e)
                for a, b, c, d, e in zip(s, k1, k2, k3, k4, strict=True)]
         dnew = f(new)
-        if new[5] < 0.0 and new[2] <= 0.0 < s[5] + 1.0 and t > 0.0 or (new[2] <= 0.0 and new[5] < 0.0):
+        if new[2] <= 0.0 and new[5] < 0.0:
             return _land(s, ds, new, dnew, t, h, ts, xs, ys, zs, apex, coeffs.name)
         if new[5] < 0.0 <= s[5]:
             # Apex inside this step: the Hermite interpolant's stationary point.
@@ -487,7 +502,7 @@ def _hermite_max(z0, vz0, z1, vz1, h):
 def _land(s, ds, new, dnew, t, h, ts, xs, ys, zs, apex, name) -> FlightResult:
     z0, vz0, z1, vz1 = s[2], s[5], new[2], new[5]
     lo, hi = 0.0, 1.0
-    # The height is positive at lo and not positive at hi; bisect then polish with Newton.
+    # The height is positive at lo and not positive at hi.
     for _ in range(30):
         mid = 0.5 * (lo + hi)
         if _hermite(z0, vz0, z1, vz1, h, mid)[0] > 0.0:
@@ -510,7 +525,7 @@ def _land(s, ds, new, dnew, t, h, ts, xs, ys, zs, apex, name) -> FlightResult:
     zs.append(0.0)
     horiz = math.hypot(vel[0], vel[1])
     return FlightResult(
-        carry_m=math.hypot(pos[0], pos[1]) if pos[0] >= 0 else -math.hypot(pos[0], pos[1]),
+        carry_m=math.hypot(pos[0], pos[1]),
         apex_m=apex,
         land_angle_deg=math.degrees(math.atan2(-vel[2], horiz)),
         flight_time_s=t_land,

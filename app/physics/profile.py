@@ -188,17 +188,47 @@ class EIProfile:
         """Shaft length (m)."""
         return mm_to_m(self.length_mm)
 
+    def mapping_weights(self, x_m):
+        """Interpolation weights of the mapping: ``EI(x) = (1 - t) EI[lo] + t EI[lo + 1]``.
+
+        Shared by :meth:`ei_at` and the batched lab tests, which apply one set of weights to
+        many shafts measured at the same positions.
+
+        Returns
+        -------
+        lo : ndarray of int
+            Index of the measurement on the tip side (``len - 2`` at most).
+        t : ndarray
+            Weight of measurement ``lo + 1``; 0 or 1 in ``"regions"`` mapping.
+        """
+        x_mm = np.asarray(x_m, dtype=float) * 1e3
+        pos = self.position_mm
+        if self.mapping == "regions":
+            # A point exactly on a band edge takes the butt-side band.
+            band = np.searchsorted(self._edges_m * 1e3, x_mm, side="right")
+            lo = np.minimum(band, pos.size - 2)
+            return lo, (band > lo).astype(float)
+        lo = np.clip(np.searchsorted(pos, x_mm, side="right") - 1, 0, pos.size - 2)
+        t = np.clip((x_mm - pos[lo]) / (pos[lo + 1] - pos[lo]), 0.0, 1.0)
+        return lo, t
+
     def ei_at(self, x_m) -> np.ndarray:
         """Bending stiffness EI (N m^2) at distance ``x_m`` (m) from the tip.
 
         Uses the profile's mapping.  In ``"regions"`` a point exactly on a band edge takes
-        the butt-side band's value.  Beyond the shaft ends the end values hold.
+        the butt-side band's value.  Beyond the first and last measurement the end values hold.
         """
-        x_mm = np.asarray(x_m, dtype=float) * 1e3
-        if self.mapping == "regions":
-            idx = np.searchsorted(self._edges_m * 1e3, x_mm, side="right")
-            return self.ei_nm2[idx]
-        return np.interp(x_mm, self.position_mm, self.ei_nm2)
+        lo, t = self.mapping_weights(x_m)
+        return (1.0 - t) * self.ei_nm2[lo] + t * self.ei_nm2[lo + 1]
+
+    def density_coefficients(self) -> tuple[float, float]:
+        """Mass per length as ``rho(x) = a + c x`` (kg/m, kg/m^2), x from the tip (m).
+
+        ``c = 0`` without a balance point (uniform, thesis 2.1.3).
+        """
+        if self.balance_point_mm is None:
+            return self.mass_kg / self.length_m, 0.0
+        return linear_density_coefficients(self.length_m, self.mass_kg, mm_to_m(self.balance_point_mm))
 
     def mass_per_length_at(self, x_m) -> np.ndarray:
         """Mass per unit length (kg/m) at distance ``x_m`` (m) from the tip.
@@ -206,11 +236,8 @@ class EIProfile:
         Uniform ``mass / length`` without a balance point (thesis 2.1.3); otherwise the
         linear distribution of :func:`linear_density_coefficients`.
         """
-        x = np.asarray(x_m, dtype=float)
-        if self.balance_point_mm is None:
-            return np.full_like(x, self.mass_kg / self.length_m)
-        a, c = linear_density_coefficients(self.length_m, self.mass_kg, mm_to_m(self.balance_point_mm))
-        return a + c * x
+        a, c = self.density_coefficients()
+        return a + c * np.asarray(x_m, dtype=float)
 
     def region_edges_m(self) -> np.ndarray:
         """Positions from the tip (m) where EI(x) jumps or kinks; a mesh must have nodes there.

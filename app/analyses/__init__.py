@@ -1,0 +1,1 @@
+"""Stored lab-test results of measurement sets (issue 3; physics from issue 2)."""

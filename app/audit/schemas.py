@@ -1,0 +1,29 @@
+"""Response bodies of the audit API."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict
+
+
+class AuditEventOut(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    actor: str
+    actor_user_id: int | None
+    actor_api_key_id: int | None
+    action: str
+    resource_type: str
+    resource_id: str | None
+    details: dict[str, Any]
+    created_at: datetime
+
+
+class AuditPage(BaseModel):
+    items: list[AuditEventOut]
+    total: int
+    page: int
+    page_size: int

@@ -1,0 +1,171 @@
+"""``shaftlab analyze PROFILE.csv``: predict the lab tests from an EI profile (issue 2).
+
+PROFILE.csv has the header ``position_mm,ei_nm2`` and one row per measurement, positions
+from the tip.  Prints a table, or with ``--json`` exactly one JSON object
+(:meth:`app.physics.labtests.LabSuiteResult.to_dict`).  Bad input exits with status 2 and
+one line naming the problem, the row (1-based data row; the header is row 0) and column.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+
+from app.commands._common import fail, print_json
+
+HEADER = ("position_mm", "ei_nm2")
+
+
+class CsvInputError(ValueError):
+    """A problem in the profile CSV at ``row`` (1-based data row, header = 0) and ``column``."""
+
+    def __init__(self, message: str, row: int | None = None, column: str | None = None):
+        self.row, self.column, self.message = row, column, message
+        where = ", ".join(x for x in (f"row {row}" if row is not None else "", f"column {column}" if column else "") if x)
+        super().__init__(f"{where}: {message}" if where else message)
+
+
+def read_profile_csv(path: str) -> tuple[list[float], list[float], list[int]]:
+    """Read ``position_mm,ei_nm2`` rows.
+
+    Returns
+    -------
+    position_mm, ei_nm2 : list of float
+    rows : list of int
+        The CSV data row of each point (blank lines are skipped but keep their number).
+
+    Raises
+    ------
+    CsvInputError
+        Unreadable file, wrong header, a cell that is not a number, a wrong cell count.
+    """
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as f:
+            lines = list(csv.reader(f))
+    except OSError as exc:
+        raise CsvInputError(f"cannot read {path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise CsvInputError(f"{path} is not UTF-8 text") from None
+    if not lines or not any(cell.strip() for cell in lines[0]):
+        raise CsvInputError(f"{path} is empty; expected the header {','.join(HEADER)}", row=0)
+    header = tuple(cell.strip().lower() for cell in lines[0])
+    if header != HEADER:
+        raise CsvInputError(f"header must be {','.join(HEADER)}, got {','.join(header)}", row=0)
+    positions, eis, rows = [], [], []
+    for row, cells in enumerate(lines[1:], start=1):
+        if not any(c.strip() for c in cells):
+            continue
+        if len(cells) != 2:
+            raise CsvInputError(f"expected 2 cells, got {len(cells)}", row=row)
+        values = []
+        for column, cell in zip(HEADER, cells, strict=True):
+            try:
+                v = float(cell)
+            except ValueError:
+                raise CsvInputError(f"{cell.strip()!r} is not a number", row=row, column=column) from None
+            if not math.isfinite(v):
+                raise CsvInputError(f"{cell.strip()!r} is not a finite number", row=row, column=column)
+            values.append(v)
+        positions.append(values[0])
+        eis.append(values[1])
+        rows.append(row)
+    return positions, eis, rows
+
+
+# Physics field names -> the option that set them, for one-line errors.
+_OPTION_OF_FIELD = {
+    "mass_kg": "--mass-g",
+    "length_mm": "--length-in",
+    "tip_mass_g": "--tip-mass-g",
+    "clamp_stiffness_nm_per_rad": "--clamp-stiffness-nm-per-rad",
+    "mapping": "--mapping",
+}
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "analyze",
+        help="predict zonal frequencies, buckling and static kickpoints from an EI profile CSV",
+        description="Predict the lab tests (thesis ch. 2) from PROFILE.csv (header position_mm,ei_nm2; "
+        "positions from the tip).",
+    )
+    p.add_argument("profile", metavar="PROFILE.csv", help="EI profile, header position_mm,ei_nm2")
+    p.add_argument("--mass-g", type=float, default=65.0, help="shaft mass in g (default 65)")
+    p.add_argument("--length-in", type=float, default=46.0, help="shaft length in inches (default 46)")
+    p.add_argument("--tip-mass-g", type=float, default=200.0, help="zonal-test tip mass in g (default 200)")
+    p.add_argument(
+        "--clamp-stiffness-nm-per-rad",
+        type=float,
+        default=None,
+        metavar="K",
+        help="also report zonal frequencies with a pin + rotational-spring clamp of K N m/rad",
+    )
+    p.add_argument("--mapping", choices=("regions", "linear"), default="regions",
+                   help="EI between measurements: Table 3 regions (default) or linear")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    p.set_defaults(func=run)
+
+
+def _table(result) -> str:
+    from app.physics.units import M_PER_IN, MM_PER_IN
+
+    lines = []
+    spring = result.zonal_spring
+    head = f"{'zone':>5} {'cantilever':>11} {'rigid clamp':>12}"
+    if spring is not None:
+        head += f" {'spring clamp':>13}"
+    lines += [f"Zonal frequencies (tip mass {result.config.tip_mass_g:.0f} g)", head,
+              f"{'':>5} {'in (mm)':>11} {'cpm':>12}" + (f" {'cpm':>13}" if spring is not None else "")]
+    for i, z in enumerate(result.zonal):
+        row = f"{i + 1:>5} {z.cantilever_mm / MM_PER_IN:>5.1f} ({z.cantilever_mm:>3.0f}) {z.cpm:>12.1f}"
+        if spring is not None:
+            row += f" {spring[i].cpm:>13.1f}"
+        lines.append(row)
+    if spring is not None:
+        lines.append(f"  spring clamp: {result.config.clamp_stiffness_nm_per_rad:g} N m/rad")
+    b, s = result.buckling, result.static
+    lines += [
+        "",
+        f"Buckling kickpoint ({b.length_m / M_PER_IN:.1f} in pinned-pinned column)",
+        f"  critical load        {b.critical_load_n:10.1f} N",
+        f"  peak from tip        {b.max_deflection_from_tip_m * 1e3:10.1f} mm ({b.max_deflection_from_tip_m / M_PER_IN:.2f} in)",
+        "",
+        f"Static kickpoint ({s.length_m * 1e3:.0f} mm cantilever, {s.load_n:.3f} N at the tip)",
+        f"  tip deflection       {s.tip_deflection_m * 1e3:10.1f} mm",
+        f"  furthest from chord  {s.max_deflection_from_tip_m * 1e3:10.1f} mm from tip "
+        f"({s.max_deflection_from_tip_m / M_PER_IN:.2f} in), offset {s.max_chord_offset_m * 1e3:.2f} mm",
+    ]
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    from app.physics.labtests import LabSuiteConfig, run_lab_suite
+    from app.physics.profile import ProfileError, profile_from_points
+    from app.physics.units import g_to_kg, in_to_m
+
+    for option, value in (("--mass-g", args.mass_g), ("--length-in", args.length_in)):
+        if not math.isfinite(value) or value <= 0:
+            return fail(f"{option}: must be a finite number > 0, got {value:g}")
+    try:
+        positions, eis, rows = read_profile_csv(args.profile)
+    except CsvInputError as exc:
+        return fail(f"{args.profile}: {exc}")
+    try:
+        profile = profile_from_points(
+            positions, eis, length_mm=in_to_m(args.length_in) * 1e3, mass_kg=g_to_kg(args.mass_g), mapping=args.mapping
+        )
+        config = LabSuiteConfig(tip_mass_g=args.tip_mass_g, clamp_stiffness_nm_per_rad=args.clamp_stiffness_nm_per_rad)
+        result = run_lab_suite(profile, config)
+    except ProfileError as exc:
+        if exc.row is not None and exc.field in HEADER:
+            return fail(f"{args.profile}: row {rows[exc.row - 1]}, column {exc.field}: {exc.reason}")
+        if exc.field == "position_mm" and exc.row is None:
+            return fail(f"{args.profile}: {exc.reason}")
+        option = _OPTION_OF_FIELD.get(exc.field, exc.field)
+        return fail(f"{option}: {exc.reason}")
+    if args.json:
+        print_json(result.to_dict())
+    else:
+        print(_table(result))
+    return 0

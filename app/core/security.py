@@ -1,0 +1,353 @@
+"""Who is calling, and may they do this: principals, API keys, sessions, CSRF, rate limits.
+
+Two kinds of credentials resolve to one :class:`Principal`:
+
+* ``Authorization: Bearer slk_<prefix>_<secret>`` — an API key for lab scripts and equipment.
+  Keys carry 256 bits of randomness, so a fast SHA-256 digest is the right stored form (a slow
+  password hash buys nothing against a key that cannot be guessed); the prefix finds the row, a
+  constant-time comparison of the digests decides.
+* The ``shaftlab_session`` cookie set by ``POST /api/v1/auth/login`` — a fitter in the browser.
+  State-changing requests (POST/PUT/PATCH/DELETE) authenticated this way must also send
+  ``X-CSRF-Token`` equal to the session's CSRF token (the readable ``shaftlab_csrf`` cookie); the
+  token is checked against the server-side session row, not merely cookie against header.
+
+A Bearer header, when present, is the only credential considered: an invalid key is a 401 even if
+a valid session cookie rides along, so a script never silently acts as whoever is logged in.
+
+The annotated dependencies ``ReadPrincipal``, ``WritePrincipal``, ``JobsPrincipal`` and
+``AdminPrincipal`` check scope and role. ``WritePrincipal`` and ``JobsPrincipal`` also count the
+request against the caller's per-minute write or job-submission budget when the method changes
+state (``WriteLimited`` / ``JobLimited`` are the same dependencies under the names that say so).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import secrets
+import time
+from dataclasses import dataclass
+from datetime import UTC, datetime, timedelta
+from typing import Annotated
+
+from fastapi import Depends, HTTPException, Path, Request, status
+from sqlalchemy import delete, select
+from sqlalchemy.dialects.postgresql import insert as pg_insert
+from sqlalchemy.dialects.sqlite import insert as sqlite_insert
+from sqlalchemy.orm import Session
+
+from app.core.db import SessionDep, utcnow
+from app.core.settings import get_settings
+from app.labs.models import ROLES, SCOPES, ApiKey, RateCounter, User, WebSession
+
+API_KEY_MARK = "slk"
+SESSION_COOKIE = "shaftlab_session"
+CSRF_COOKIE = "shaftlab_csrf"
+CSRF_HEADER = "X-CSRF-Token"
+UNSAFE_METHODS = frozenset({"POST", "PUT", "PATCH", "DELETE"})
+
+# What each role may ever do; a key's effective scopes are its own scopes within its role's.
+ROLE_SCOPES: dict[str, frozenset[str]] = {
+    "admin": frozenset(SCOPES),
+    "fitter": frozenset(SCOPES),
+    "readonly": frozenset({"read"}),
+}
+assert set(ROLE_SCOPES) == set(ROLES)
+
+# Ids are 64-bit signed integers in both databases; a larger id in a path must be a 422, not a
+# driver overflow (a 500).
+MAX_DB_INT = 2**63 - 1
+ResourceId = Annotated[int, Path(ge=1, le=MAX_DB_INT, description="Resource id (1 .. 2^63-1)")]
+
+# Writing last_used_at on every request would turn every read into a write; a coarse stamp is enough.
+LAST_USED_RESOLUTION = timedelta(minutes=5)
+RATE_WINDOW_S = 60
+
+
+@dataclass(frozen=True)
+class Principal:
+    """The authenticated caller of one request.
+
+    Attributes
+    ----------
+    lab_id : int
+        The lab whose data the caller may see; every query a service runs filters on it.
+    user_id : int or None
+        The logged-in user (session) or the user who created the key, else None.
+    api_key_id : int or None
+        The API key used, None for a browser session.
+    role : str
+        ``admin``, ``fitter`` or ``readonly``.
+    scopes : frozenset of str
+        Effective scopes (``read``, ``write``, ``jobs``), already narrowed by the role.
+    """
+
+    lab_id: int
+    user_id: int | None
+    api_key_id: int | None
+    role: str
+    scopes: frozenset[str]
+
+    @property
+    def actor(self) -> str:
+        """A stable name for rate counters and logs: ``key:<id>`` or ``user:<id>``."""
+        if self.api_key_id is not None:
+            return f"key:{self.api_key_id}"
+        return f"user:{self.user_id}"
+
+    def can(self, scope: str) -> bool:
+        return scope in self.scopes
+
+
+# --- API keys and tokens ---------------------------------------------------------------------
+
+
+def sha256_hex(value: str) -> str:
+    return hashlib.sha256(value.encode("utf-8")).hexdigest()
+
+
+def generate_api_key() -> tuple[str, str, str]:
+    """Make a new API key.
+
+    Returns
+    -------
+    plaintext : str
+        ``slk_<prefix>_<secret>``; shown to its owner once and never stored.
+    prefix : str
+        12 hex characters that identify the key in lists and find its row.
+    key_hash : str
+        SHA-256 hex digest of the whole plaintext, the only stored form.
+    """
+    prefix = secrets.token_hex(6)
+    secret = secrets.token_urlsafe(32)
+    plaintext = f"{API_KEY_MARK}_{prefix}_{secret}"
+    return plaintext, prefix, sha256_hex(plaintext)
+
+
+def parse_api_key(token: str) -> str | None:
+    """Return the prefix of a well-formed key, or None. The secret part may itself contain ``_``."""
+    parts = token.split("_", 2)
+    if len(parts) != 3 or parts[0] != API_KEY_MARK or len(parts[1]) != 12 or not parts[2]:
+        return None
+    if any(c not in "0123456789abcdef" for c in parts[1]):
+        return None
+    return parts[1]
+
+
+def new_session_token() -> tuple[str, str]:
+    """A browser session token and its stored SHA-256 digest."""
+    token = secrets.token_urlsafe(32)
+    return token, sha256_hex(token)
+
+
+def new_csrf_token() -> str:
+    return secrets.token_urlsafe(32)
+
+
+def effective_scopes(role: str, scopes: list[str] | frozenset[str] | None = None) -> frozenset[str]:
+    """Scopes a caller really has: its own (all, for a user) limited to what its role allows."""
+    allowed = ROLE_SCOPES.get(role, frozenset())
+    if scopes is None:
+        return allowed
+    return frozenset(scopes) & allowed
+
+
+# --- resolving credentials -------------------------------------------------------------------
+
+
+def _unauthorized(detail: str) -> HTTPException:
+    return HTTPException(status.HTTP_401_UNAUTHORIZED, detail=detail, headers={"WWW-Authenticate": "Bearer"})
+
+
+def _forbidden(detail: str) -> HTTPException:
+    return HTTPException(status.HTTP_403_FORBIDDEN, detail=detail)
+
+
+def principal_from_api_key(session: Session, token: str) -> Principal:
+    """Resolve a Bearer token to a principal, or raise 401."""
+    prefix = parse_api_key(token)
+    if prefix is None:
+        raise _unauthorized("invalid API key: expected 'Authorization: Bearer slk_<prefix>_<secret>'")
+    digest = sha256_hex(token)
+    match: ApiKey | None = None
+    for candidate in session.scalars(select(ApiKey).where(ApiKey.prefix == prefix)):
+        if hmac.compare_digest(candidate.key_hash, digest):
+            match = candidate
+    if match is None:
+        raise _unauthorized("invalid API key")
+    if match.revoked_at is not None:
+        raise _unauthorized("API key revoked")
+    now = utcnow()
+    last = match.last_used_at
+    if last is None or _aware(last) < now - LAST_USED_RESOLUTION:
+        match.last_used_at = now
+        # Committed now, before the route runs, so it never rides along with (or is lost by) the
+        # route's own transaction.
+        session.commit()
+    return Principal(
+        lab_id=match.lab_id,
+        user_id=match.created_by_user_id,
+        api_key_id=match.id,
+        role=match.role,
+        scopes=effective_scopes(match.role, match.scopes),
+    )
+
+
+def _aware(value: datetime) -> datetime:
+    # SQLite hands back naive datetimes for timezone-aware columns; they were written in UTC.
+    return value if value.tzinfo is not None else value.replace(tzinfo=UTC)
+
+
+def session_row_for_token(session: Session, token: str) -> WebSession | None:
+    """The live (not revoked, not expired) session row for a cookie value, or None."""
+    row = session.scalar(select(WebSession).where(WebSession.token_hash == sha256_hex(token)))
+    if row is None or row.revoked_at is not None or _aware(row.expires_at) <= utcnow():
+        return None
+    return row
+
+
+def principal_from_session_cookie(session: Session, request: Request, token: str) -> Principal:
+    """Resolve the session cookie to a principal (checking CSRF on unsafe methods), or raise."""
+    row = session_row_for_token(session, token)
+    if row is None:
+        raise _unauthorized("session expired or logged out: log in again")
+    user = session.get(User, row.user_id)
+    if user is None or not user.is_active:
+        raise _unauthorized("user disabled")
+    if request.method in UNSAFE_METHODS:
+        sent = request.headers.get(CSRF_HEADER, "")
+        if not sent:
+            raise _forbidden(f"CSRF check failed: header {CSRF_HEADER} is missing")
+        if not hmac.compare_digest(sent.encode("utf-8"), row.csrf_token.encode("utf-8")):
+            raise _forbidden(f"CSRF check failed: header {CSRF_HEADER} does not match the session")
+    return Principal(
+        lab_id=user.lab_id,
+        user_id=user.id,
+        api_key_id=None,
+        role=user.role,
+        scopes=effective_scopes(user.role),
+    )
+
+
+def get_principal(request: Request, session: SessionDep) -> Principal:
+    """FastAPI dependency: the authenticated caller, whatever its scopes. 401 if there is none."""
+    header = request.headers.get("Authorization")
+    if header is not None:
+        scheme, _, token = header.partition(" ")
+        if scheme.lower() != "bearer" or not token.strip():
+            raise _unauthorized("Authorization header must be 'Bearer <api key>'")
+        return principal_from_api_key(session, token.strip())
+    cookie = request.cookies.get(SESSION_COOKIE)
+    if cookie:
+        return principal_from_session_cookie(session, request, cookie)
+    raise _unauthorized("not authenticated: send 'Authorization: Bearer <api key>' or log in")
+
+
+AnyPrincipal = Annotated[Principal, Depends(get_principal)]
+
+
+# --- rate limits -----------------------------------------------------------------------------
+
+
+def hit_rate_counter(session: Session, actor: str, bucket: str, limit: int, window_s: int = RATE_WINDOW_S,
+                     now_s: float | None = None) -> tuple[bool, int]:
+    """Count one request in a fixed window shared by every API process, and commit at once.
+
+    One ``INSERT .. ON CONFLICT DO UPDATE SET count = count + 1 RETURNING count`` statement, which
+    is atomic on both SQLite and PostgreSQL, so concurrent processes never lose a count.
+
+    Parameters
+    ----------
+    actor : str
+        ``Principal.actor`` (or ``login:<username>``).
+    bucket : str
+        ``write``, ``jobs``, ``login`` ...
+    limit : int
+        Requests allowed per window; the request that makes the count exceed it is refused.
+    window_s : int
+        Window length in seconds.
+
+    Returns
+    -------
+    allowed : bool
+    retry_after_s : int
+        Seconds until the window ends (meaningful when not allowed).
+    """
+    now_s = time.time() if now_s is None else now_s
+    window_start = int(now_s // window_s) * window_s
+    values = {"principal": actor[:64], "bucket": bucket, "window_start": window_start, "count": 1}
+    dialect = session.get_bind().dialect.name
+    insert = pg_insert if dialect == "postgresql" else sqlite_insert
+    stmt = insert(RateCounter).values(**values)
+    stmt = stmt.on_conflict_do_update(
+        index_elements=["principal", "bucket", "window_start"],
+        set_={"count": RateCounter.count + 1},
+    ).returning(RateCounter.count)
+    count = session.execute(stmt).scalar_one()
+    if count == 1:
+        # First hit of a new window: this actor's older windows are dead weight.
+        session.execute(delete(RateCounter).where(
+            RateCounter.principal == values["principal"], RateCounter.bucket == bucket,
+            RateCounter.window_start < window_start))
+    session.commit()
+    retry_after_s = max(1, int(window_start + window_s - now_s + 0.999))
+    return count <= limit, retry_after_s
+
+
+def enforce_rate_limit(session: Session, principal: Principal, bucket: str, limit: int) -> None:
+    """Raise 429 with ``Retry-After`` when the principal has used up this minute's budget."""
+    allowed, retry_after_s = hit_rate_counter(session, principal.actor, bucket, limit)
+    if not allowed:
+        raise HTTPException(
+            status.HTTP_429_TOO_MANY_REQUESTS,
+            detail=f"rate limit: at most {limit} {bucket} requests per minute for this "
+                   f"{'API key' if principal.api_key_id is not None else 'user'}; retry after {retry_after_s} s",
+            headers={"Retry-After": str(retry_after_s)},
+        )
+
+
+# --- scope and role checks -------------------------------------------------------------------
+
+
+def require_read(principal: AnyPrincipal) -> Principal:
+    if not principal.can("read"):
+        raise _forbidden("this credential lacks the 'read' scope")
+    return principal
+
+
+def require_write(request: Request, session: SessionDep, principal: AnyPrincipal) -> Principal:
+    if principal.role == "readonly":
+        raise _forbidden("read-only role: writes are not allowed")
+    if not principal.can("write"):
+        raise _forbidden("this credential lacks the 'write' scope")
+    if request.method in UNSAFE_METHODS:
+        enforce_rate_limit(session, principal, "write", get_settings().write_rate_per_minute)
+    return principal
+
+
+def require_jobs(request: Request, session: SessionDep, principal: AnyPrincipal) -> Principal:
+    if principal.role == "readonly":
+        raise _forbidden("read-only role: starting or cancelling jobs is not allowed")
+    if not principal.can("jobs"):
+        raise _forbidden("this credential lacks the 'jobs' scope")
+    if request.method in UNSAFE_METHODS:
+        enforce_rate_limit(session, principal, "jobs", get_settings().job_rate_per_minute)
+    return principal
+
+
+def require_admin(request: Request, principal: AnyPrincipal) -> Principal:
+    if principal.role != "admin":
+        raise _forbidden("admin role required")
+    needed = "write" if request.method in UNSAFE_METHODS else "read"
+    if not principal.can(needed):
+        raise _forbidden(f"this credential lacks the '{needed}' scope")
+    return principal
+
+
+ReadPrincipal = Annotated[Principal, Depends(require_read)]
+WritePrincipal = Annotated[Principal, Depends(require_write)]
+JobsPrincipal = Annotated[Principal, Depends(require_jobs)]
+AdminPrincipal = Annotated[Principal, Depends(require_admin)]
+# The same dependencies under the names that say they are rate-limited.
+WriteLimited = WritePrincipal
+JobLimited = JobsPrincipal

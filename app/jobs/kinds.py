@@ -1,0 +1,332 @@
+"""The registry of job kinds: what each kind of job accepts, how it splits, runs and combines.
+
+Adding a kind is one new :class:`JobKind` entry in :data:`KINDS` (plus its functions): the API,
+the worker, the reaper and the CLI know nothing kind-specific.
+
+A kind's life cycle
+-------------------
+1. ``params_model`` validates the submitted parameters, with bounds (a violation is a 422
+   naming the field).
+2. ``split(session, lab_id, params)`` checks what the parameters refer to (in the lab) and
+   returns the chunk specs: plain JSON dicts, stored with the job at submission, so the work
+   to do is fixed when the job is accepted.
+3. ``run_chunk(ctx, params, spec)`` does one chunk and returns its JSON result. It runs in
+   ``ctx.session``, whose transaction also records the chunk as done, so any rows the kind
+   writes are committed exactly when its result is, and rolled back if another worker got
+   there first. Long chunks call ``ctx.check_cancelled()`` between steps.
+4. ``combine(params, results)`` turns the chunk results (in chunk order) into the job result.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import socket
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from app.core.settings import get_settings
+
+
+class JobParamsError(ValueError):
+    """Parameters that validate on their own but not against the lab's data (-> 422)."""
+
+    def __init__(self, field: str, reason: str):
+        self.field = field
+        self.reason = reason
+        super().__init__(f"params.{field}: {reason}")
+
+
+class JobCancelled(Exception):
+    """Raised inside a chunk when the job's cancel flag has been seen."""
+
+
+@dataclass
+class ChunkContext:
+    """What a running chunk may use.
+
+    Attributes
+    ----------
+    session : Session
+        The chunk's transaction (see the module docstring).
+    lab_id, job_id, chunk_index : int
+        Whose job, which job, which chunk.
+    check_cancelled : callable
+        Raises :class:`JobCancelled` once the job's cancel flag is seen (no database round trip:
+        the worker's heartbeat thread polls the flag).
+    report : callable
+        ``report(message)`` publishes a short progress message for the job.
+    """
+
+    session: Session
+    lab_id: int
+    job_id: int
+    chunk_index: int
+    check_cancelled: Callable[[], None]
+    report: Callable[[str], None]
+
+
+@dataclass(frozen=True)
+class JobKind:
+    name: str
+    description: str
+    params_model: type[BaseModel]
+    split: Callable[[Session, int, Any], list[dict[str, Any]]]
+    run_chunk: Callable[[ChunkContext, Any, dict[str, Any]], dict[str, Any]]
+    combine: Callable[[Any, list[dict[str, Any]]], dict[str, Any]]
+
+
+class _Params(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+def _chunked(items: list, size: int) -> list[list]:
+    return [items[i:i + size] for i in range(0, len(items), size)]
+
+
+# --- probe: an end-to-end check of the queue and the workers --------------------------------------
+
+class ProbeParams(_Params):
+    chunks: int = Field(default=1, ge=1, le=100, description="Number of chunks")
+    chunk_ms: int = Field(default=0, ge=0, le=10_000, description="How long each chunk holds its worker, ms")
+
+
+def _probe_split(_session: Session, _lab_id: int, params: ProbeParams) -> list[dict[str, Any]]:
+    return [{"chunk_ms": params.chunk_ms} for _ in range(params.chunks)]
+
+
+def _probe_run(ctx: ChunkContext, _params: ProbeParams, spec: dict[str, Any]) -> dict[str, Any]:
+    deadline = time.monotonic() + spec["chunk_ms"] / 1000.0
+    while (left_s := deadline - time.monotonic()) > 0:
+        ctx.check_cancelled()
+        time.sleep(min(left_s, 0.05))
+    return {"chunk_index": ctx.chunk_index, "pid": os.getpid(), "host": socket.gethostname(),
+            "held_ms": spec["chunk_ms"]}
+
+
+def _probe_combine(_params: ProbeParams, results: list[dict[str, Any]]) -> dict[str, Any]:
+    return {"chunks": len(results), "chunk_indices": [r["chunk_index"] for r in results],
+            "worker_pids": sorted({r["pid"] for r in results})}
+
+
+# --- analysis and re-analysis: the lab-test suite of measurement sets -----------------------------
+
+def _measurement_in_lab(session: Session, lab_id: int, measurement_id: int) -> bool:
+    from app.shafts.models import MeasurementSet
+
+    return session.scalar(select(MeasurementSet.id).where(MeasurementSet.id == measurement_id,
+                                                          MeasurementSet.lab_id == lab_id)) is not None
+
+
+def _latest_measurement_ids(session: Session, lab_id: int, shaft_ids: list[int] | None) -> dict[int, int]:
+    """{shaft id: id of its latest measurement set} for the lab's shafts (all when ``shaft_ids`` is None)."""
+    from app.shafts.models import MeasurementSet
+
+    query = (select(MeasurementSet.shaft_id, func.max(MeasurementSet.id))
+             .where(MeasurementSet.lab_id == lab_id).group_by(MeasurementSet.shaft_id))
+    if shaft_ids is not None:
+        query = query.where(MeasurementSet.shaft_id.in_(shaft_ids))
+    return {shaft_id: mid for shaft_id, mid in session.execute(query)}
+
+
+def _profile_of_measurement(session: Session, lab_id: int, measurement_id: int):
+    from app.shafts.models import MeasurementSet, Shaft
+    from app.shafts.service import profile_of
+
+    measurement = session.get(MeasurementSet, measurement_id)
+    if measurement is None or measurement.lab_id != lab_id:
+        raise LookupError(f"measurement set {measurement_id} no longer exists")
+    return profile_of(session.get(Shaft, measurement.shaft_id), measurement)
+
+
+def _analyse(session: Session, lab_id: int, measurement_id: int) -> dict[str, Any]:
+    """The idempotent lab-suite analysis (issue 3); a re-run finds the stored row."""
+    from app.analyses.service import analyse_measurement
+
+    analysis = analyse_measurement(session, measurement_id, None, lab_id=lab_id)
+    session.flush()
+    return {"measurement_id": measurement_id, "analysis_id": analysis.id}
+
+
+class AnalysisParams(_Params):
+    measurement_id: int = Field(ge=1, description="The measurement set to analyse")
+
+
+def _analysis_split(session: Session, lab_id: int, params: AnalysisParams) -> list[dict[str, Any]]:
+    if not _measurement_in_lab(session, lab_id, params.measurement_id):
+        raise JobParamsError("measurement_id", f"no measurement set {params.measurement_id} in this lab")
+    return [{"measurement_ids": [params.measurement_id]}]
+
+
+def _analyses_run(ctx: ChunkContext, _params: Any, spec: dict[str, Any]) -> dict[str, Any]:
+    done = []
+    for measurement_id in spec["measurement_ids"]:
+        ctx.check_cancelled()
+        done.append(_analyse(ctx.session, ctx.lab_id, measurement_id))
+    return {"analysed": done}
+
+
+def _analyses_combine(_params: Any, results: list[dict[str, Any]]) -> dict[str, Any]:
+    analysed = [a for r in results for a in r["analysed"]]
+    return {"analysed": analysed, "count": len(analysed)}
+
+
+class ReanalysisParams(_Params):
+    shaft_ids: list[int] | None = Field(default=None, min_length=1, max_length=10_000,
+                                        description="Shafts to re-analyse; omitted: the whole library")
+    shafts_per_chunk: int = Field(default=10, ge=1, le=200)
+
+
+def _reanalysis_split(session: Session, lab_id: int, params: ReanalysisParams) -> list[dict[str, Any]]:
+    found = _latest_measurement_ids(session, lab_id, params.shaft_ids)
+    if params.shaft_ids is not None:
+        missing = sorted(set(params.shaft_ids) - set(found))
+        if missing:
+            raise JobParamsError("shaft_ids", f"no shaft with a measurement set in this lab: {missing[:20]}")
+    measurement_ids = [found[s] for s in sorted(found)]
+    if not measurement_ids:
+        raise JobParamsError("shaft_ids", "the lab library has no measured shafts")
+    return [{"measurement_ids": ids} for ids in _chunked(measurement_ids, params.shafts_per_chunk)]
+
+
+# --- sweep: what-if lab tests over one shaft --------------------------------------------------------
+
+def _axis(max_len: int, ge: float, le: float, what: str):
+    return Field(default=None, min_length=1, max_length=max_len, description=f"{what}, each in [{ge}, {le}]")
+
+
+class SweepParams(_Params):
+    shaft_id: int = Field(ge=1)
+    cantilever_mm: list[float] | None = _axis(1000, 100.0, 1500.0, "Clamp distances from the tip, mm")
+    tip_mass_g: list[float] | None = _axis(1000, 0.0, 1000.0, "Tip masses, g")
+    clamp_stiffness_nm_per_rad: list[float] | None = _axis(1000, 1.0, 1e9, "Clamp rotational stiffness, N m/rad")
+    tip_trim_mm: list[float] | None = _axis(1000, 0.0, 300.0, "Tip trims, mm")
+    butt_trim_mm: list[float] | None = _axis(1000, 0.0, 300.0, "Butt trims, mm")
+    points_per_chunk: int = Field(default=20, ge=1, le=1000)
+
+    @field_validator("cantilever_mm", "tip_mass_g", "clamp_stiffness_nm_per_rad", "tip_trim_mm", "butt_trim_mm")
+    @classmethod
+    def _in_bounds(cls, values, info):
+        bounds = {"cantilever_mm": (100.0, 1500.0), "tip_mass_g": (0.0, 1000.0),
+                  "clamp_stiffness_nm_per_rad": (1.0, 1e9), "tip_trim_mm": (0.0, 300.0),
+                  "butt_trim_mm": (0.0, 300.0)}[info.field_name]
+        if values is not None:
+            for v in values:
+                if not bounds[0] <= v <= bounds[1]:
+                    raise ValueError(f"{v:g} is outside [{bounds[0]:g}, {bounds[1]:g}]")
+        return values
+
+    def grid(self) -> list[dict[str, float | None]]:
+        """The cartesian product of the axes; an omitted axis takes the lab-suite default."""
+        axes = {name: getattr(self, name) or [None] for name in SWEEP_AXES}
+        return [dict(zip(axes, combo, strict=True)) for combo in itertools.product(*axes.values())]
+
+
+SWEEP_AXES = ("cantilever_mm", "tip_mass_g", "clamp_stiffness_nm_per_rad", "tip_trim_mm", "butt_trim_mm")
+
+
+def _sweep_split(session: Session, lab_id: int, params: SweepParams) -> list[dict[str, Any]]:
+    limit = get_settings().max_sweep_points
+    n_points = 1
+    for name in SWEEP_AXES:
+        n_points *= len(getattr(params, name) or [None])
+    if n_points > limit:
+        raise JobParamsError("params", f"the sweep has {n_points} points; at most {limit} are allowed")
+    if n_points == 1 and not any(getattr(params, name) for name in SWEEP_AXES):
+        raise JobParamsError("params", "give at least one axis to sweep")
+    found = _latest_measurement_ids(session, lab_id, [params.shaft_id])
+    if params.shaft_id not in found:
+        raise JobParamsError("shaft_id", f"no shaft {params.shaft_id} with a measurement set in this lab")
+    points = params.grid()
+    return [{"measurement_id": found[params.shaft_id], "points": pts}
+            for pts in _chunked(points, params.points_per_chunk)]
+
+
+def _sweep_point(profile, point: dict[str, float | None]) -> dict[str, Any]:
+    """Lab-suite scalars of one what-if point (mode shapes dropped to keep results small)."""
+    from app.physics.labtests import LabSuiteConfig, run_lab_suite
+
+    defaults = LabSuiteConfig()
+    trimmed = profile.trimmed(tip_mm=point["tip_trim_mm"] or 0.0, butt_mm=point["butt_trim_mm"] or 0.0)
+    cantilever_mm = point["cantilever_mm"]
+    config = LabSuiteConfig(
+        cantilever_mm=(cantilever_mm,) if cantilever_mm is not None else defaults.cantilever_mm,
+        tip_mass_g=point["tip_mass_g"] if point["tip_mass_g"] is not None else defaults.tip_mass_g,
+        clamp_stiffness_nm_per_rad=point["clamp_stiffness_nm_per_rad"],
+    )
+    suite = run_lab_suite(trimmed, config).to_dict()
+    zonal_key = "zonal_spring" if suite.get("zonal_spring") else "zonal"
+    return {
+        **point,
+        "length_mm": trimmed.length_mm,
+        "zonal": [{"cantilever_mm": z["cantilever_mm"], "frequency_hz": z["frequency_hz"], "cpm": z["cpm"]}
+                  for z in suite[zonal_key]],
+        "buckling_critical_load_n": suite["buckling"]["critical_load_n"],
+        "buckling_max_deflection_from_tip_m": suite["buckling"]["max_deflection_from_tip_m"],
+        "static_tip_deflection_m": suite["static"]["tip_deflection_m"],
+        "static_max_deflection_from_tip_m": suite["static"]["max_deflection_from_tip_m"],
+    }
+
+
+def _sweep_run(ctx: ChunkContext, _params: SweepParams, spec: dict[str, Any]) -> dict[str, Any]:
+    profile = _profile_of_measurement(ctx.session, ctx.lab_id, spec["measurement_id"])
+    points = []
+    for point in spec["points"]:
+        ctx.check_cancelled()
+        points.append(_sweep_point(profile, point))
+    return {"points": points}
+
+
+def _sweep_combine(params: SweepParams, results: list[dict[str, Any]]) -> dict[str, Any]:
+    return {"shaft_id": params.shaft_id, "axes": {n: getattr(params, n) for n in SWEEP_AXES if getattr(params, n)},
+            "points": [p for r in results for p in r["points"]]}
+
+
+# --- optimisation: one lane of an optimisation study (issue 6; the engine is app.optimisation.engine) ---
+
+from app.optimisation.schemas import OptimisationParams  # noqa: E402  (pydantic only: no import cycle)
+
+
+def _optimisation_split(session: Session, lab_id: int, params: OptimisationParams) -> list[dict[str, Any]]:
+    from app.optimisation.engine import split_lane
+
+    return split_lane(session, lab_id, params)
+
+
+def _optimisation_run(ctx: ChunkContext, params: OptimisationParams, spec: dict[str, Any]) -> dict[str, Any]:
+    from app.optimisation.engine import run_lane_chunk
+
+    return run_lane_chunk(ctx, params, spec)
+
+
+def _optimisation_combine(params: OptimisationParams, results: list[dict[str, Any]]) -> dict[str, Any]:
+    from app.optimisation.engine import combine_lane
+
+    return combine_lane(params, results)
+
+
+KINDS: dict[str, JobKind] = {k.name: k for k in (
+    JobKind("probe", "End-to-end check of the queue: N chunks that each hold a worker for chunk_ms",
+            ProbeParams, _probe_split, _probe_run, _probe_combine),
+    JobKind("analysis", "Lab-test analysis of one measurement set (queued on upload)",
+            AnalysisParams, _analysis_split, _analyses_run, _analyses_combine),
+    JobKind("reanalysis", "Re-analyse a set of shafts, or the whole lab library, chunked",
+            ReanalysisParams, _reanalysis_split, _analyses_run, _analyses_combine),
+    JobKind("sweep", "What-if lab tests over one shaft: cantilever lengths, tip masses, clamp stiffness, trims",
+            SweepParams, _sweep_split, _sweep_run, _sweep_combine),
+    JobKind("optimisation", "One lane of an EI-profile optimisation study (submitted by POST /api/v1/optimisation)",
+            OptimisationParams, _optimisation_split, _optimisation_run, _optimisation_combine),
+)}
+
+
+def get_kind(name: str) -> JobKind:
+    try:
+        return KINDS[name]
+    except KeyError:
+        raise JobParamsError("kind", f"unknown job kind {name!r}; known: {sorted(KINDS)}") from None

@@ -1,0 +1,383 @@
+"""Jobs: submission, reading, cancellation, and the state transitions the worker makes.
+
+The ``jobs`` row is the truth about a job; Celery messages only say "look at job N". Every
+transition is a conditional UPDATE, so a duplicate message, a second worker or the reaper can
+never move a job twice or store a chunk's result twice:
+
+- claim: ``queued|running`` and unleased -> leased by one worker, one chunk ``running``;
+- complete: chunk ``!= done`` -> ``done`` with its result (the unique (job_id, chunk_index) row
+  makes it one result per chunk); the lease is released, or the job finished when it was the last;
+- the reaper (``worker/reaper.py``) takes the lease back from a worker whose heartbeat stopped.
+
+Publishing a task message happens after the transaction that created the job commits (a session
+``after_commit`` hook), and a failure to publish (broker down) leaves the job ``queued`` with
+``published_at`` NULL for the reaper to publish later: submission never depends on the broker.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from datetime import datetime, timedelta
+from typing import Any
+
+from pydantic import BaseModel
+from sqlalchemy import event, func, select, update
+from sqlalchemy.orm import Session
+
+from app.core.db import session_scope, utcnow
+from app.core.settings import get_settings
+from app.jobs.kinds import ChunkContext, JobKind, JobParamsError, get_kind
+from app.jobs.models import FINAL_STATES, Job, JobChunk
+
+log = logging.getLogger("shaftlab.jobs")
+
+TASK_NAME = "shaftlab.advance_job"
+_PUBLISH_KEY = "shaftlab_jobs_to_publish"
+
+
+class JobNotFound(LookupError):
+    pass
+
+
+def _aware(value: datetime | None) -> datetime | None:
+    """SQLite hands back naive datetimes; every stored one is UTC."""
+    if value is not None and value.tzinfo is None:
+        from datetime import UTC
+
+        return value.replace(tzinfo=UTC)
+    return value
+
+
+# --- submission ------------------------------------------------------------------------------
+
+def validate_params(kind: JobKind, params: dict[str, Any] | None) -> BaseModel:
+    """Validate ``params`` against the kind's model; raises ``pydantic.ValidationError``."""
+    return kind.params_model.model_validate(params or {})
+
+
+def submit(session: Session, lab_id: int, kind_name: str, params: dict[str, Any] | None, *,
+           user_id: int | None = None, api_key_id: int | None = None) -> Job:
+    """Store a new job and its chunks in the caller's transaction; publish after it commits.
+
+    Raises
+    ------
+    JobParamsError
+        Unknown kind, or parameters that refer to nothing in the lab.
+    pydantic.ValidationError
+        Parameters out of bounds (the route turns both into a 422 naming the field).
+    """
+    kind = get_kind(kind_name)
+    model = validate_params(kind, params)
+    specs = kind.split(session, lab_id, model)
+    job = Job(lab_id=lab_id, kind=kind.name, params=model.model_dump(mode="json"), state="queued",
+              progress_done=0, progress_total=len(specs), message="queued", attempts=0,
+              created_by_user_id=user_id, created_by_api_key_id=api_key_id, created_at=utcnow())
+    session.add(job)
+    session.flush()
+    session.add_all(JobChunk(job_id=job.id, chunk_index=i, spec=spec, state="pending", attempts=0)
+                    for i, spec in enumerate(specs))
+    session.flush()
+    session.info.setdefault(_PUBLISH_KEY, []).append(job.id)
+    return job
+
+
+@event.listens_for(Session, "after_commit")
+def _publish_after_commit(session: Session) -> None:
+    job_ids = session.info.pop(_PUBLISH_KEY, None)
+    if job_ids:
+        publish(job_ids)
+
+
+@event.listens_for(Session, "after_soft_rollback")
+def _forget_after_rollback(session: Session, _previous_transaction) -> None:  # noqa: ANN001
+    if not session.in_transaction():
+        session.info.pop(_PUBLISH_KEY, None)
+
+
+def publish(job_ids: list[int]) -> list[int]:
+    """Hand a task message for each job to the broker; returns the ids that were published.
+
+    Never raises for a broker problem: an unpublished job keeps ``published_at`` NULL and the
+    reaper publishes it when the broker is back.
+    """
+    from worker.celery_app import celery_app
+
+    settings = get_settings()
+    sent: list[int] = []
+    for job_id in job_ids:
+        try:
+            celery_app.send_task(TASK_NAME, args=[job_id], queue=settings.job_queue, retry=False)
+        except Exception as exc:  # kombu raises transport-specific errors; all mean "not sent"
+            log.warning("job %s not published (%s: %s); the reaper will publish it", job_id,
+                        type(exc).__name__, exc)
+            break
+        sent.append(job_id)
+    if sent:
+        with session_scope() as s:
+            s.execute(update(Job).where(Job.id.in_(sent)).values(published_at=utcnow()))
+    return sent
+
+
+# --- reading and cancelling ------------------------------------------------------------------
+
+def get_job(session: Session, lab_id: int, job_id: int) -> Job:
+    job = session.get(Job, job_id, populate_existing=True)
+    if job is None or job.lab_id != lab_id:
+        raise JobNotFound(f"no job {job_id}")
+    return job
+
+
+def list_jobs(session: Session, lab_id: int, *, state: str | None = None, kind: str | None = None,
+              page: int = 1, page_size: int = 50) -> tuple[list[Job], int]:
+    query = select(Job).where(Job.lab_id == lab_id)
+    if state:
+        query = query.where(Job.state == state)
+    if kind:
+        query = query.where(Job.kind == kind)
+    total = session.scalar(select(func.count()).select_from(query.subquery())) or 0
+    items = session.scalars(query.order_by(Job.id.desc()).offset((page - 1) * page_size).limit(page_size))
+    return list(items), int(total)
+
+
+def request_cancel(session: Session, lab_id: int, job_id: int) -> Job:
+    """Cancel a job: at once if no worker holds it, else flag it for its worker (stops < 1 s).
+
+    A job already in a final state is returned unchanged.
+    """
+    job = get_job(session, lab_id, job_id)
+    if job.state in FINAL_STATES:
+        return job
+    now = utcnow()
+    session.execute(update(Job).where(Job.id == job_id, Job.state.not_in(FINAL_STATES))
+                    .values(cancel_requested=True))
+    # Nobody runs it right now: nothing to wait for.
+    session.execute(update(Job).where(Job.id == job_id, Job.state.not_in(FINAL_STATES),
+                                      Job.lease_owner.is_(None))
+                    .values(state="cancelled", finished_at=now, message="cancelled"))
+    session.commit()
+    return get_job(session, lab_id, job_id)
+
+
+# --- worker transitions ------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Claim:
+    """A chunk leased to one worker."""
+
+    job_id: int
+    lab_id: int
+    kind: str
+    params: dict[str, Any]
+    chunk_index: int
+    spec: dict[str, Any]
+    chunk_total: int
+
+
+def claim_next_chunk(job_id: int, owner: str) -> Claim | None:
+    """Lease the job to ``owner`` and mark its first unfinished chunk running.
+
+    Returns None when there is nothing for this worker to do (job final, cancelled, or leased by
+    another worker). A job whose chunks are all done is finished here (a crash between the last
+    chunk and the job's completion).
+    """
+    now = utcnow()
+    with session_scope() as s:
+        claimed = s.execute(
+            update(Job).where(Job.id == job_id, Job.state.in_(("queued", "running")),
+                              Job.lease_owner.is_(None), Job.cancel_requested.is_(False))
+            .values(state="running", lease_owner=owner, heartbeat_at=now,
+                    started_at=func.coalesce(Job.started_at, now),
+                    attempts=func.max(Job.attempts, 1) if s.bind.dialect.name == "sqlite"
+                    else func.greatest(Job.attempts, 1))
+        ).rowcount
+        if not claimed:
+            s.execute(update(Job).where(Job.id == job_id, Job.state.in_(("queued", "running")),
+                                        Job.lease_owner.is_(None), Job.cancel_requested.is_(True))
+                      .values(state="cancelled", finished_at=now, message="cancelled"))
+            return None
+        job = s.get(Job, job_id)
+        chunk = s.scalars(select(JobChunk).where(JobChunk.job_id == job_id, JobChunk.state != "done")
+                          .order_by(JobChunk.chunk_index).limit(1)).first()
+        if chunk is None:
+            _finish(s, job, owner)
+            return None
+        chunk.state = "running"
+        chunk.attempts += 1
+        chunk.started_at = now
+        job.message = f"chunk {chunk.chunk_index + 1} of {job.progress_total}"
+        return Claim(job.id, job.lab_id, job.kind, dict(job.params), chunk.chunk_index, dict(chunk.spec),
+                     job.progress_total)
+
+
+def _finish(s: Session, job: Job, owner: str) -> None:
+    """Combine the chunk results into the job result; the job succeeds."""
+    kind = get_kind(job.kind)
+    results = list(s.scalars(select(JobChunk.result).where(JobChunk.job_id == job.id)
+                             .order_by(JobChunk.chunk_index)))
+    result = kind.combine(kind.params_model.model_validate(job.params), results)
+    s.execute(update(Job).where(Job.id == job.id, Job.lease_owner == owner)
+              .values(state="succeeded", result=result, finished_at=utcnow(), lease_owner=None,
+                      progress_done=len(results), message="done"))
+
+
+def run_claimed_chunk(claim: Claim, owner: str, check_cancelled, report) -> bool:  # noqa: ANN001
+    """Run one leased chunk and store its result exactly once.
+
+    Returns True when more chunks remain (the caller publishes the next step), False when the job
+    is finished. The kind's own writes share the transaction that records the chunk as done.
+    Exceptions from the kind propagate (see :func:`fail_job`, :func:`cancel_running`).
+    """
+
+    kind = get_kind(claim.kind)
+    params = kind.params_model.model_validate(claim.params)
+    with session_scope() as s:
+        ctx = ChunkContext(session=s, lab_id=claim.lab_id, job_id=claim.job_id, chunk_index=claim.chunk_index,
+                           check_cancelled=check_cancelled, report=report)
+        result = kind.run_chunk(ctx, params, claim.spec)
+        check_cancelled()
+        stored = s.execute(
+            update(JobChunk).where(JobChunk.job_id == claim.job_id, JobChunk.chunk_index == claim.chunk_index,
+                                   JobChunk.state != "done")
+            .values(state="done", result=result, finished_at=utcnow())
+        ).rowcount
+        if not stored:
+            # Another worker finished this chunk first: keep its result, drop this one's writes.
+            s.rollback()
+        done = s.scalar(select(func.count()).where(JobChunk.job_id == claim.job_id, JobChunk.state == "done"))
+        job = s.get(Job, claim.job_id, populate_existing=True)
+        if job.lease_owner != owner:
+            return False
+        if done >= job.progress_total:
+            _finish(s, job, owner)
+            return False
+        s.execute(update(Job).where(Job.id == claim.job_id, Job.lease_owner == owner)
+                  .values(progress_done=done, lease_owner=None, heartbeat_at=utcnow(), published_at=None,
+                          message=f"{done} of {job.progress_total} chunks done"))
+        return True
+
+
+def fail_job(job_id: int, owner: str, chunk_index: int, error: str) -> None:
+    """A chunk raised: the job fails with the error (deterministic errors are not retried)."""
+    with session_scope() as s:
+        s.execute(update(JobChunk).where(JobChunk.job_id == job_id, JobChunk.chunk_index == chunk_index,
+                                         JobChunk.state == "running").values(state="pending"))
+        s.execute(update(Job).where(Job.id == job_id, Job.lease_owner == owner)
+                  .values(state="failed", error=f"chunk {chunk_index}: {error}"[:4000], finished_at=utcnow(),
+                          lease_owner=None, message="failed"))
+
+
+def cancel_running(job_id: int, owner: str, chunk_index: int) -> None:
+    """The worker saw the cancel flag: the chunk's partial work is dropped, the job is cancelled."""
+    with session_scope() as s:
+        s.execute(update(JobChunk).where(JobChunk.job_id == job_id, JobChunk.chunk_index == chunk_index,
+                                         JobChunk.state == "running").values(state="pending"))
+        s.execute(update(Job).where(Job.id == job_id, Job.lease_owner == owner)
+                  .values(state="cancelled", finished_at=utcnow(), lease_owner=None, message="cancelled"))
+
+
+def heartbeat(job_id: int, owner: str) -> tuple[bool, bool]:
+    """Refresh the lease; returns (still_ours, cancel_requested)."""
+    with session_scope() as s:
+        ours = s.execute(update(Job).where(Job.id == job_id, Job.lease_owner == owner)
+                         .values(heartbeat_at=utcnow())).rowcount
+        cancel = bool(s.scalar(select(Job.cancel_requested).where(Job.id == job_id)))
+    return bool(ours), cancel
+
+
+def poll_flags(job_id: int, owner: str) -> tuple[bool, bool]:
+    """Read-only check: (still_ours, cancel_requested)."""
+    with session_scope() as s:
+        row = s.execute(select(Job.lease_owner, Job.cancel_requested).where(Job.id == job_id)).first()
+    if row is None:
+        return False, True
+    return row[0] == owner, bool(row[1])
+
+
+def set_message(job_id: int, owner: str, message: str) -> None:
+    with session_scope() as s:
+        s.execute(update(Job).where(Job.id == job_id, Job.lease_owner == owner).values(message=message[:500]))
+
+
+# --- reaper transitions ------------------------------------------------------------------------
+
+def reap_stale(now: datetime | None = None) -> list[int]:
+    """Take jobs back from workers whose heartbeat stopped; returns the ids to publish again.
+
+    A job whose running chunk has already been started ``job_max_attempts`` times fails instead
+    (a chunk that kills its worker every time must not loop forever). Rows are locked with
+    ``FOR UPDATE SKIP LOCKED`` on PostgreSQL, so several workers' reapers never take the same job;
+    on SQLite the database's single writer serialises them, and every UPDATE is conditional on the
+    stale owner anyway.
+    """
+    settings = get_settings()
+    now = now or utcnow()
+    cutoff = now - timedelta(seconds=settings.job_stale_after_s)
+    requeued: list[int] = []
+    with session_scope() as s:
+        query = (select(Job).where(Job.state == "running", Job.lease_owner.is_not(None), Job.heartbeat_at < cutoff)
+                 .order_by(Job.id).limit(100))
+        if s.bind.dialect.name == "postgresql":
+            query = query.with_for_update(skip_locked=True)
+        for job in s.scalars(query).all():
+            stale_owner = job.lease_owner
+            chunk = s.scalars(select(JobChunk).where(JobChunk.job_id == job.id, JobChunk.state == "running")
+                              .order_by(JobChunk.chunk_index).limit(1)).first()
+            values: dict[str, Any]
+            if job.cancel_requested:
+                values = {"state": "cancelled", "finished_at": now, "message": "cancelled (worker lost)"}
+            elif chunk is not None and chunk.attempts >= settings.job_max_attempts:
+                values = {"state": "failed", "finished_at": now, "message": "failed",
+                          "error": f"chunk {chunk.chunk_index}: its worker was lost {chunk.attempts} times "
+                                   f"(job_max_attempts = {settings.job_max_attempts})"}
+            else:
+                values = {"attempts": job.attempts + 1, "published_at": None,
+                          "message": f"worker lost; retrying (attempt {job.attempts + 1})"}
+                requeued.append(job.id)
+            taken = s.execute(update(Job).where(Job.id == job.id, Job.lease_owner == stale_owner)
+                              .values(lease_owner=None, **values)).rowcount
+            if taken and chunk is not None:
+                s.execute(update(JobChunk).where(JobChunk.id == chunk.id, JobChunk.state == "running")
+                          .values(state="pending"))
+            elif not taken and job.id in requeued:
+                requeued.remove(job.id)
+            log.warning("job %s: worker %s stopped its heartbeat; %s", job.id, stale_owner,
+                        values.get("state", "re-queued"))
+    return requeued
+
+
+def unpublished(now: datetime | None = None, *, include_stale_published: bool = False, limit: int = 200) -> list[int]:
+    """Unleased, unfinished jobs that have no task message (or whose message was lost).
+
+    ``include_stale_published`` adds jobs published longer than ``job_stale_after_s`` ago and still
+    unclaimed: the caller sets it only when the broker queue is empty, i.e. the message is gone (the
+    filesystem transport deletes a message when it is fetched, so a worker killed before claiming
+    loses it).
+    """
+    settings = get_settings()
+    now = now or utcnow()
+    cond = Job.published_at.is_(None)
+    if include_stale_published:
+        cond = cond | (Job.published_at < now - timedelta(seconds=settings.job_stale_after_s))
+    with session_scope() as s:
+        return list(s.scalars(select(Job.id).where(Job.state.in_(("queued", "running")), Job.lease_owner.is_(None),
+                                                   cond).order_by(Job.id).limit(limit)))
+
+
+def job_to_dict(job: Job) -> dict[str, Any]:
+    """The API's ``JobOut`` as plain JSON types."""
+    def iso(v: datetime | None) -> str | None:
+        v = _aware(v)
+        return v.isoformat() if v is not None else None
+
+    return {"id": job.id, "kind": job.kind, "state": job.state, "params": job.params,
+            "progress_done": job.progress_done, "progress_total": job.progress_total, "message": job.message,
+            "attempts": job.attempts, "cancel_requested": job.cancel_requested,
+            "created_at": iso(job.created_at), "started_at": iso(job.started_at),
+            "finished_at": iso(job.finished_at), "heartbeat_at": iso(job.heartbeat_at),
+            "error": job.error, "result": job.result}
+
+
+__all__ = ["JobNotFound", "JobParamsError", "submit", "publish", "get_job", "list_jobs", "request_cancel",
+           "claim_next_chunk", "run_claimed_chunk", "fail_job", "cancel_running", "heartbeat", "reap_stale",
+           "unpublished", "job_to_dict"]

@@ -1,0 +1,351 @@
+"""The optimisation engine: Optuna studies stored with the app, run trial by trial inside job chunks.
+
+Storage
+-------
+Optuna's tables go in the app's database, in their own ``optuna`` schema on PostgreSQL (Optuna keeps
+its own Alembic ``alembic_version`` table, which would clash with ShaftLab's in the public schema).
+Embedded (SQLite), they go in a sibling file ``<app db>.optuna.db`` for the same reason, in WAL mode
+with a 60 s busy timeout so several worker processes can ask and tell at once.
+
+Heartbeats (``heartbeat_interval`` / ``grace_period``) mark the trial of a killed worker FAIL the
+next time any worker asks for a trial, and :class:`optuna.storages.RetryFailedTrialCallback`
+enqueues a copy of it, so its design is evaluated again.
+
+Exactly-once bookkeeping
+------------------------
+A study of N trials is split into ``lanes`` jobs (one job runs one chunk at a time, so lanes are
+what lets several workers work on one study at once), each split into chunks of
+``trials_per_chunk``. A chunk runs trials until ``optimisation_designs`` holds its quota of rows
+for (study, lane, chunk), counted from the database: a chunk restarted after a crash asks only for
+the missing ones. Each finished trial is inserted in its own transaction right after Optuna's
+``tell`` (idempotent on ``(study_id, trial_number)``), and a chunk first copies any finished Optuna
+trial that is missing from the table (a worker killed between ``tell`` and the insert), so no
+finished trial is lost and none is stored twice.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import sqlite3
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import optuna
+from sqlalchemy import create_engine, func, select, text, update
+from sqlalchemy.engine import make_url
+from sqlalchemy.orm import Session
+
+from app.core.db import session_scope
+from app.core.settings import get_settings
+from app.optimisation.models import OptimisationDesign, OptimisationStudy
+from app.optimisation.schemas import OptimisationParams, StudyIn
+from app.physics import designs as dz
+
+log = logging.getLogger("shaftlab.optimisation")
+
+OPTUNA_SCHEMA = "optuna"
+# A trial whose heartbeat is this much older than the interval is treated as its worker's death.
+MAX_RETRIES_PER_TRIAL = 3
+# Consecutive failed evaluations (simulator errors) before a chunk gives up.
+MAX_CONSECUTIVE_FAILURES = 10
+
+optuna.logging.set_verbosity(optuna.logging.WARNING)
+warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
+
+
+# --- storage -------------------------------------------------------------------------------------
+
+def optuna_storage_target(database_url: str) -> tuple[str, dict[str, Any]]:
+    """The Optuna storage URL and SQLAlchemy engine kwargs for the app's ``database_url``."""
+    url = make_url(database_url)
+    if url.get_backend_name() == "sqlite":
+        db_path = Path(url.database or "shaftlab.db")
+        optuna_path = db_path.with_name(db_path.name + ".optuna.db")
+        return f"sqlite:///{optuna_path}", {"connect_args": {"timeout": 60}}
+    return database_url, {"connect_args": {"options": f"-csearch_path={OPTUNA_SCHEMA}"}, "pool_pre_ping": True,
+                          "pool_size": 2, "max_overflow": 4}
+
+
+def _prepare_target(database_url: str, optuna_url: str) -> None:
+    if optuna_url.startswith("sqlite"):
+        path = make_url(optuna_url).database
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        # WAL persists in the file, so concurrent readers never block the writer.
+        con = sqlite3.connect(path, timeout=60)
+        try:
+            con.execute("PRAGMA journal_mode=WAL")
+        finally:
+            con.close()
+        return
+    engine = create_engine(database_url)
+    try:
+        with engine.begin() as conn:
+            conn.execute(text(f"CREATE SCHEMA IF NOT EXISTS {OPTUNA_SCHEMA}"))
+    finally:
+        engine.dispose()
+
+
+_storages: dict[tuple[int, str], optuna.storages.RDBStorage] = {}
+
+
+def get_storage() -> optuna.storages.RDBStorage:
+    """This process's Optuna storage for the configured database (one per process: forks build anew)."""
+    settings = get_settings()
+    key = (os.getpid(), settings.resolved_database_url)
+    storage = _storages.get(key)
+    if storage is None:
+        optuna_url, engine_kwargs = optuna_storage_target(settings.resolved_database_url)
+        _prepare_target(settings.resolved_database_url, optuna_url)
+        heartbeat_s = max(1, int(round(settings.job_heartbeat_s)))
+        storage = optuna.storages.RDBStorage(
+            optuna_url, engine_kwargs=engine_kwargs, heartbeat_interval=heartbeat_s,
+            grace_period=max(3 * heartbeat_s, int(round(settings.job_stale_after_s))),
+            failed_trial_callback=optuna.storages.RetryFailedTrialCallback(max_retry=MAX_RETRIES_PER_TRIAL))
+        _storages[key] = storage
+    return storage
+
+
+# --- problems ------------------------------------------------------------------------------------
+
+def parameterisation_from_spec(spec: StudyIn):
+    p = spec.parameterisation
+    if p.kind == "thesis_tube":
+        material = dz.Material(youngs_modulus_pa=p.youngs_modulus_gpa * 1e9, shear_modulus_pa=p.shear_modulus_gpa * 1e9,
+                               density_kg_m3=p.density_kg_m3,
+                               allowable_stress_pa=(spec.max_stress_mpa or 1000.0) * 1e6)
+        return dz.ThesisTubeParameterisation(material=material, station_step_in=p.station_step_in)
+    return dz.EIControlParameterisation(n_points=p.n_points, ei_min_nm2=p.ei_min_nm2, ei_max_nm2=p.ei_max_nm2,
+                                        interpolation=p.interpolation, monotone=p.monotone,
+                                        station_step_in=p.station_step_in)
+
+
+def problem_from_spec(spec: StudyIn, simulate: dz.ShotSimulator | None = None) -> dz.DesignProblem:
+    """The pure :class:`~app.physics.designs.DesignProblem` of a validated study request."""
+    from app.optimisation.shots import shot_simulator
+
+    constraints = (dz.THESIS_CONSTRAINTS if spec.constraints is None else
+                   tuple(dz.ResponseBound(c.response, c.lower, c.upper) for c in spec.constraints))
+    band = spec.frequency_band
+    return dz.DesignProblem(
+        parameterisation=parameterisation_from_spec(spec),
+        swings=tuple(s.model_dump() for s in spec.swings),
+        simulate=simulate or shot_simulator(),
+        objectives=tuple(dz.Objective(o.name, tuple(o.window_deg)) for o in spec.objectives),
+        constraints=constraints, aggregate=spec.aggregate,
+        max_stress_pa=None if spec.max_stress_mpa is None else spec.max_stress_mpa * 1e6,
+        frequency_band=None if band is None else dz.FrequencyBand(band.min_cpm, band.max_cpm, band.cantilever_mm,
+                                                                  band.tip_mass_g))
+
+
+def _constraints_of(trial: optuna.trial.FrozenTrial) -> list[float]:
+    return list(trial.user_attrs.get("constraints", []))
+
+
+def sampler_for(spec: StudyIn, seed: int | None) -> optuna.samplers.BaseSampler:
+    """TPE (with constraints) for one objective, NSGA-II for several, unless the study says otherwise."""
+    kind = spec.sampler
+    if kind == "auto":
+        kind = "tpe" if len(spec.objectives) == 1 else "nsga2"
+    if kind == "random":
+        return optuna.samplers.RandomSampler(seed=seed)
+    if kind == "nsga2":
+        return optuna.samplers.NSGAIISampler(population_size=spec.population_size, constraints_func=_constraints_of,
+                                             seed=seed)
+    # constant_liar: trials running on other workers count as bad, so lanes do not all probe one spot.
+    return optuna.samplers.TPESampler(n_startup_trials=spec.n_startup_trials, multivariate=True,
+                                      constant_liar=True, constraints_func=_constraints_of, seed=seed)
+
+
+def directions_of(spec: StudyIn) -> list[str]:
+    return [dz.OBJECTIVES[o.name] for o in spec.objectives]
+
+
+def create_optuna_study(name: str, spec: StudyIn, baseline_values: dict[str, float] | None) -> None:
+    study = optuna.create_study(study_name=name, storage=get_storage(), directions=directions_of(spec),
+                                load_if_exists=True)
+    if baseline_values is not None and not study.trials:
+        study.enqueue_trial(baseline_values, user_attrs={"baseline": True})
+
+
+def baseline_values_of(spec: StudyIn) -> dict[str, float]:
+    return parameterisation_from_spec(spec).baseline_values()
+
+
+# --- rows ----------------------------------------------------------------------------------------
+
+def _insert_ignore(session: Session, values: dict[str, Any]) -> None:
+    table = OptimisationDesign.__table__
+    if session.bind.dialect.name == "postgresql":
+        from sqlalchemy.dialects.postgresql import insert
+    else:
+        from sqlalchemy.dialects.sqlite import insert
+    session.execute(insert(table).values(**values).on_conflict_do_nothing(index_elements=["study_id", "trial_number"]))
+
+
+def row_values(study: OptimisationStudy, problem: dz.DesignProblem, trial: optuna.trial.FrozenTrial) -> dict[str, Any]:
+    """The ``optimisation_designs`` row of a finished trial (the design is rebuilt from its params)."""
+    design = problem.parameterisation.build(trial.params)
+    cons = _constraints_of(trial)
+    names = problem.constraint_names()
+    values = [float(v) for v in trial.values]
+    return {"study_id": study.id, "lab_id": study.lab_id, "job_id": trial.user_attrs.get("job_id"),
+            "lane": int(trial.user_attrs.get("lane", 0)), "chunk_index": int(trial.user_attrs.get("chunk_index", 0)),
+            "trial_number": trial.number, "variables": {k: float(v) for k, v in trial.params.items()},
+            "design": design.to_dict(), "responses": trial.user_attrs.get("responses", {}),
+            "per_swing": trial.user_attrs.get("per_swing", []),
+            "constraints": dict(zip(names, cons, strict=True)), "objective_values": values,
+            "objective_0": values[0], "feasible": all(c <= 0.0 for c in cons), "created_at": trial.datetime_complete}
+
+
+def store_trial(study_row: OptimisationStudy, problem: dz.DesignProblem, trial: optuna.trial.FrozenTrial) -> None:
+    """Insert a finished trial's row in its own transaction (a no-op if it is already there)."""
+    if trial.state != optuna.trial.TrialState.COMPLETE or "job_id" not in trial.user_attrs:
+        return
+    with session_scope() as s:
+        _insert_ignore(s, row_values(study_row, problem, trial))
+
+
+def reconcile(study_row: OptimisationStudy, problem: dz.DesignProblem, study: optuna.Study) -> int:
+    """Copy finished Optuna trials missing from the table (killed between tell and insert)."""
+    with session_scope() as s:
+        stored = set(s.scalars(select(OptimisationDesign.trial_number)
+                               .where(OptimisationDesign.study_id == study_row.id)))
+    missing = [t for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
+               if t.number not in stored]
+    for trial in missing:
+        store_trial(study_row, problem, trial)
+    return len(missing)
+
+
+def count_chunk_rows(study_id: int, lane: int, chunk_index: int) -> int:
+    with session_scope() as s:
+        return int(s.scalar(select(func.count()).where(OptimisationDesign.study_id == study_id,
+                                                       OptimisationDesign.lane == lane,
+                                                       OptimisationDesign.chunk_index == chunk_index)) or 0)
+
+
+def best_of(session: Session, study_id: int, direction: str) -> OptimisationDesign | None:
+    """Best feasible design on the first objective (None if no design is feasible yet)."""
+    order = OptimisationDesign.objective_0.asc() if direction == "minimize" else OptimisationDesign.objective_0.desc()
+    return session.scalars(select(OptimisationDesign).where(OptimisationDesign.study_id == study_id,
+                                                            OptimisationDesign.feasible.is_(True))
+                           .order_by(order, OptimisationDesign.trial_number).limit(1)).first()
+
+
+def progress_message(study_id: int, n_trials: int, objective: str, direction: str) -> str:
+    with session_scope() as s:
+        done = int(s.scalar(select(func.count()).where(OptimisationDesign.study_id == study_id)) or 0)
+        best = best_of(s, study_id, direction)
+        if best is None:
+            return f"{done}/{n_trials} trials; no feasible design yet"
+        return f"{done}/{n_trials} trials; best {objective} {best.objective_0:.4g} (trial {best.trial_number})"
+
+
+def ensure_baseline(study_id: int, problem: dz.DesignProblem) -> None:
+    """Evaluate and store the baseline design once (the first chunk to get here wins)."""
+    with session_scope() as s:
+        if s.scalar(select(OptimisationStudy.baseline).where(OptimisationStudy.id == study_id)) is not None:
+            return
+    ev = dz.evaluate_design({}, problem, design=problem.parameterisation.baseline())
+    with session_scope() as s:
+        s.execute(update(OptimisationStudy).where(OptimisationStudy.id == study_id,
+                                                  OptimisationStudy.baseline.is_(None))
+                  .values(baseline=ev.to_dict()))
+
+
+# --- the job kind --------------------------------------------------------------------------------
+
+def lane_quota(n_trials: int, lanes: int, lane: int) -> int:
+    """Trials of one lane: N split as evenly as possible, the first lanes taking the remainder."""
+    return n_trials // lanes + (1 if lane < n_trials % lanes else 0)
+
+
+def split_lane(session: Session, lab_id: int, params: OptimisationParams) -> list[dict[str, Any]]:
+    """Chunk specs of one lane of a study: its quota cut into chunks of ``trials_per_chunk``."""
+    from app.jobs.kinds import JobParamsError
+
+    study = session.get(OptimisationStudy, params.study_id)
+    if study is None or study.lab_id != lab_id:
+        raise JobParamsError("study_id", f"no optimisation study {params.study_id} in this lab")
+    if params.lane >= study.lanes:
+        raise JobParamsError("lane", f"the study has lanes 0..{study.lanes - 1}")
+    per_chunk = StudyIn.model_validate(study.problem).trials_per_chunk
+    quota = lane_quota(study.n_trials, study.lanes, params.lane)
+    sizes = [per_chunk] * (quota // per_chunk) + ([quota % per_chunk] if quota % per_chunk else [])
+    return [{"n_trials": n} for n in sizes] or [{"n_trials": 0}]
+
+
+@dataclass
+class _ChunkRun:
+    study_row: OptimisationStudy
+    spec: StudyIn
+    problem: dz.DesignProblem
+    job_id: int
+    lane: int
+    chunk_index: int
+
+    def objective(self, trial: optuna.Trial):
+        values = {v.name: trial.suggest_float(v.name, v.low, v.high) for v in self.problem.parameterisation.variables()}
+        ev = dz.evaluate_design(values, self.problem)
+        for key, value in (("job_id", self.job_id), ("lane", self.lane), ("chunk_index", self.chunk_index),
+                           ("constraints", ev.constraint_values), ("responses", dz._clean(ev.responses)),
+                           ("per_swing", [dz._clean(r) for r in ev.per_swing])):
+            trial.set_user_attr(key, value)
+        vals = [float(v) for v in ev.objective_values]
+        if not all(math.isfinite(v) for v in vals):
+            raise ValueError(f"non-finite objective values {vals}")
+        return vals[0] if len(vals) == 1 else vals
+
+
+def run_lane_chunk(ctx, params: OptimisationParams, chunk_spec: dict[str, Any],
+                   simulate: dz.ShotSimulator | None = None) -> dict[str, Any]:
+    """One chunk: run trials until this chunk's quota of stored designs is met.
+
+    ``ctx`` is the job system's :class:`~app.jobs.kinds.ChunkContext`; its session is only read
+    (each trial commits on its own, see the module docstring).
+    """
+    study_row = ctx.session.get(OptimisationStudy, params.study_id)
+    if study_row is None or study_row.lab_id != ctx.lab_id:
+        raise LookupError(f"optimisation study {params.study_id} no longer exists")
+    ctx.session.expunge(study_row)
+    spec = StudyIn.model_validate(study_row.problem)
+    problem = problem_from_spec(spec, simulate)
+    run = _ChunkRun(study_row, spec, problem, ctx.job_id, params.lane, ctx.chunk_index)
+    ctx.check_cancelled()
+    ensure_baseline(study_row.id, problem)
+    seed = None if spec.seed is None else spec.seed + 1000 * params.lane + ctx.chunk_index
+    study = optuna.load_study(study_name=study_row.optuna_study_name, storage=get_storage(),
+                              sampler=sampler_for(spec, seed))
+    reconcile(study_row, problem, study)
+    target = int(chunk_spec["n_trials"])
+    first = spec.objectives[0]
+    failures = 0
+    store: Callable = lambda _study, trial: store_trial(study_row, problem, trial)  # noqa: E731
+    while count_chunk_rows(study_row.id, params.lane, ctx.chunk_index) < target:
+        ctx.check_cancelled()
+        before = len(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.FAIL,)))
+        study.optimize(run.objective, n_trials=1, callbacks=[store], catch=(Exception,), gc_after_trial=False)
+        failed_now = len(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.FAIL,))) > before
+        failures = failures + 1 if failed_now else 0
+        if failures >= MAX_CONSECUTIVE_FAILURES:
+            last = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.FAIL,))[-1]
+            raise RuntimeError(f"{failures} evaluations in a row failed; last: "
+                               f"{last.system_attrs.get('fail_reason', 'unknown error')}")
+        ctx.report(progress_message(study_row.id, study_row.n_trials, first.name, dz.OBJECTIVES[first.name]))
+    with session_scope() as s:
+        numbers = list(s.scalars(select(OptimisationDesign.trial_number)
+                                 .where(OptimisationDesign.study_id == study_row.id,
+                                        OptimisationDesign.lane == params.lane,
+                                        OptimisationDesign.chunk_index == ctx.chunk_index)
+                                 .order_by(OptimisationDesign.trial_number)))
+    return {"lane": params.lane, "chunk_index": ctx.chunk_index, "trial_numbers": numbers}
+
+
+def combine_lane(params: OptimisationParams, results: list[dict[str, Any]]) -> dict[str, Any]:
+    numbers = [n for r in results for n in r.get("trial_numbers", [])]
+    return {"study_id": params.study_id, "lane": params.lane, "trials": len(numbers)}

@@ -1,0 +1,150 @@
+"""Request and response bodies of the optimisation API, and the ``optimisation`` job kind's params.
+
+Fitters' units at the edge: inches, grams, mph, MPa, cpm. Bounds that depend on the deployment
+(``max_trials_per_study``, ``max_swing_duration_s``) are checked by the service against the
+settings and reported as 422s naming the field.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from app.physics.designs import OBJECTIVES, SHOT_RESPONSES, STATIC_RESPONSES
+
+ResponseName = Literal[SHOT_RESPONSES + STATIC_RESPONSES]  # type: ignore[valid-type]
+ObjectiveName = Literal[tuple(OBJECTIVES)]  # type: ignore[valid-type]
+
+
+class _In(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class ThesisTubeIn(_In):
+    """The thesis's 18-variable steel tube (Table 8)."""
+
+    kind: Literal["thesis_tube"] = "thesis_tube"
+    station_step_in: float = Field(default=1.0, ge=0.25, le=4.0, description="Geometry station spacing, in")
+    youngs_modulus_gpa: float = Field(default=200.0, gt=0, le=1000)
+    shear_modulus_gpa: float = Field(default=77.5, gt=0, le=500)
+    density_kg_m3: float = Field(default=7850.0, gt=0, le=25_000)
+
+
+class EIControlIn(_In):
+    """EI at control points directly (log EI interpolated)."""
+
+    kind: Literal["ei_control_points"]
+    n_points: int = Field(default=8, ge=3, le=20)
+    ei_min_nm2: float = Field(default=5.0, gt=0, le=10_000)
+    ei_max_nm2: float = Field(default=600.0, gt=0, le=10_000)
+    interpolation: Literal["linear", "pchip"] = "pchip"
+    monotone: bool = True
+    station_step_in: float = Field(default=1.0, ge=0.25, le=4.0)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> EIControlIn:
+        if self.ei_min_nm2 >= self.ei_max_nm2:
+            raise ValueError("ei_min_nm2 must be below ei_max_nm2")
+        return self
+
+
+class SwingIn(_In):
+    """One robot swing (robust design: several)."""
+
+    head_speed_mph: float = Field(default=120.0, ge=60.0, le=150.0, description="Target head speed at impact, mph")
+    downswing_s: float | None = Field(default=None, gt=0, description="Downswing duration, s (robot default if omitted)")
+
+
+class ConstraintIn(_In):
+    response: ResponseName
+    lower: float | None = None
+    upper: float | None = None
+
+    @model_validator(mode="after")
+    def _bounded(self) -> ConstraintIn:
+        if self.lower is None and self.upper is None:
+            raise ValueError("give lower, upper or both")
+        if self.lower is not None and self.upper is not None and self.lower >= self.upper:
+            raise ValueError("lower must be below upper")
+        return self
+
+
+class ObjectiveIn(_In):
+    name: ObjectiveName
+    window_deg: tuple[float, float] = Field(default=(9.0, 11.0), description="Launch window for launch_window_deg")
+
+
+class FrequencyBandIn(_In):
+    min_cpm: float = Field(gt=0, le=1000)
+    max_cpm: float = Field(gt=0, le=1000)
+    cantilever_mm: float = Field(default=991.0, ge=100, le=1117)
+    tip_mass_g: float = Field(default=200.0, ge=0, le=1000)
+
+
+class StudyIn(_In):
+    """An optimisation study: what to vary, how to swing it, what to minimise, how much to run."""
+
+    name: str = Field(default="thesis backspin study", min_length=1, max_length=200)
+    parameterisation: Annotated[ThesisTubeIn | EIControlIn, Field(discriminator="kind")] = Field(
+        default_factory=ThesisTubeIn)
+    swings: list[SwingIn] = Field(default_factory=lambda: [SwingIn()], min_length=1, max_length=5)
+    aggregate: Literal["mean", "worst"] = "mean"
+    objectives: list[ObjectiveIn] = Field(default_factory=lambda: [ObjectiveIn(name="backspin_rpm")],
+                                          min_length=1, max_length=3)
+    constraints: list[ConstraintIn] | None = Field(default=None, max_length=20,
+                                                   description="Omitted: thesis Table 9")
+    max_stress_mpa: float | None = Field(default=None, gt=0, le=5000, description="Allowable bending stress, MPa")
+    frequency_band: FrequencyBandIn | None = None
+    n_trials: int = Field(default=1000, ge=1, description="Finished trials wanted (<= max_trials_per_study)")
+    lanes: int = Field(default=2, ge=1, le=16, description="Jobs sharing the study: how many workers can run it at once")
+    trials_per_chunk: int = Field(default=10, ge=1, le=500, description="Trials per checkpointed chunk")
+    sampler: Literal["auto", "tpe", "nsga2", "random"] = Field(
+        default="auto", description="auto: TPE for one objective, NSGA-II for several")
+    seed: int | None = Field(default=None, ge=0, le=2**31 - 1)
+    n_startup_trials: int = Field(default=10, ge=1, le=1000, description="TPE random start-up trials")
+    population_size: int = Field(default=20, ge=4, le=500, description="NSGA-II population")
+    enqueue_baseline: bool = Field(default=True, description="Evaluate the baseline's own variables first "
+                                   "(thesis tube: control points on the baseline taper)")
+
+
+class OptimisationParams(_In):
+    """Params of the ``optimisation`` job kind: one lane of a study."""
+
+    study_id: int = Field(ge=1)
+    lane: int = Field(ge=0, le=15)
+
+
+class StudyOut(BaseModel):
+    id: int
+    name: str
+    state: str
+    n_trials: int
+    trials_done: int
+    lanes: int
+    job_ids: list[int]
+    problem: dict[str, Any]
+    best: dict[str, Any] | None
+    baseline: dict[str, Any] | None
+    created_at: Any
+
+
+class DesignOut(BaseModel):
+    trial_number: int
+    job_id: int | None
+    lane: int
+    chunk_index: int
+    feasible: bool
+    variables: dict[str, float]
+    responses: dict[str, Any]
+    per_swing: list[dict[str, Any]]
+    constraints: dict[str, float]
+    objective_values: list[float]
+    design: dict[str, Any] | None = None
+
+
+class DesignPage(BaseModel):
+    items: list[DesignOut]
+    total: int
+    page: int
+    page_size: int

@@ -1,0 +1,258 @@
+"""Optimisation studies: create (and queue), read, cancel; designs, best, Pareto front, summaries.
+
+Services take a ``Session`` and a ``lab_id`` and never import FastAPI. A study in another lab is
+"not found", like a missing one.
+"""
+
+from __future__ import annotations
+
+import secrets
+from typing import Any
+
+import numpy as np
+from pydantic import ValidationError
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from app.core.settings import get_settings
+from app.jobs import service as jobs
+from app.jobs.models import Job
+from app.optimisation import engine
+from app.optimisation.models import OptimisationDesign, OptimisationStudy
+from app.optimisation.schemas import StudyIn
+from app.physics import designs as dz
+from app.shafts.errors import InputError, NotFoundError
+
+# Thesis Table 10, for the summary's side-by-side (velocity converted from in/s to mph).
+THESIS_TABLE10 = (
+    {"evaluation": 110, "performance": 0.85, "velocity_in_s": 3157, "direction_deg": -6.48, "launch_deg": 7.99,
+     "backspin_rpm": 2551},
+    {"evaluation": 24, "performance": 0.89, "velocity_in_s": 3171, "direction_deg": -6.57, "launch_deg": 8.07,
+     "backspin_rpm": 2674},
+    {"evaluation": 135, "performance": 0.92, "velocity_in_s": 3186, "direction_deg": -2.62, "launch_deg": 8.21,
+     "backspin_rpm": 2759},
+    {"evaluation": 127, "performance": 1.00, "velocity_in_s": 3197, "direction_deg": 1.28, "launch_deg": 8.54,
+     "backspin_rpm": 2986},
+    {"evaluation": 89, "performance": 1.12, "velocity_in_s": 3216, "direction_deg": -2.73, "launch_deg": 8.99,
+     "backspin_rpm": 3362},
+    {"evaluation": 61, "performance": 1.17, "velocity_in_s": 3191, "direction_deg": 2.52, "launch_deg": 9.43,
+     "backspin_rpm": 3516},
+    {"evaluation": 65, "performance": 2.63, "velocity_in_s": 3105, "direction_deg": 3.87, "launch_deg": 7.92,
+     "backspin_rpm": 2296},
+)
+
+
+def validate_study(body: dict[str, Any] | StudyIn) -> StudyIn:
+    """Validate a study request, including the deployment's bounds; InputError names the field."""
+    try:
+        spec = body if isinstance(body, StudyIn) else StudyIn.model_validate(body)
+    except ValidationError as exc:
+        err = exc.errors(include_url=False)[0]
+        raise InputError(("body", *err["loc"]), err["msg"]) from None
+    settings = get_settings()
+    if spec.n_trials > settings.max_trials_per_study:
+        raise InputError(("body", "n_trials"), f"at most {settings.max_trials_per_study} trials per study "
+                         f"(max_trials_per_study), got {spec.n_trials}")
+    if spec.lanes > spec.n_trials:
+        raise InputError(("body", "lanes"), f"more lanes ({spec.lanes}) than trials ({spec.n_trials})")
+    for i, swing in enumerate(spec.swings):
+        if swing.downswing_s is not None and swing.downswing_s > settings.max_swing_duration_s:
+            raise InputError(("body", "swings", i, "downswing_s"),
+                             f"at most {settings.max_swing_duration_s:g} s (max_swing_duration_s)")
+    if spec.max_stress_mpa is not None and spec.parameterisation.kind != "thesis_tube":
+        raise InputError(("body", "max_stress_mpa"), "the stress constraint needs a tube parameterisation")
+    if spec.frequency_band is not None and spec.frequency_band.min_cpm >= spec.frequency_band.max_cpm:
+        raise InputError(("body", "frequency_band", "min_cpm"), "must be below max_cpm")
+    if spec.sampler == "tpe" and len(spec.objectives) > 1:
+        raise InputError(("body", "sampler"), "several objectives need nsga2 (or auto)")
+    try:
+        engine.parameterisation_from_spec(spec)
+    except dz.DesignError as exc:
+        raise InputError(("body", "parameterisation", exc.field), exc.reason) from None
+    return spec
+
+
+def create_study(session: Session, lab_id: int, body: dict[str, Any] | StudyIn, *, user_id: int | None = None,
+                 api_key_id: int | None = None) -> OptimisationStudy:
+    """Store a study, create its Optuna study, and submit one ``optimisation`` job per lane.
+
+    Everything is in the caller's transaction except the Optuna study (its own storage); the jobs
+    are published after the caller commits.
+    """
+    spec = validate_study(body)
+    study = OptimisationStudy(lab_id=lab_id, name=spec.name, optuna_study_name=f"shaftlab-{secrets.token_hex(8)}",
+                              problem=spec.model_dump(mode="json"), n_trials=spec.n_trials, lanes=spec.lanes,
+                              job_ids=[], created_by_user_id=user_id)
+    session.add(study)
+    session.flush()
+    engine.create_optuna_study(study.optuna_study_name, spec,
+                               engine.baseline_values_of(spec) if spec.enqueue_baseline else None)
+    job_ids = [jobs.submit(session, lab_id, "optimisation", {"study_id": study.id, "lane": lane},
+                           user_id=user_id, api_key_id=api_key_id).id for lane in range(spec.lanes)]
+    study.job_ids = job_ids
+    session.flush()
+    return study
+
+
+def get_study(session: Session, lab_id: int, study_id: int) -> OptimisationStudy:
+    study = session.get(OptimisationStudy, study_id, populate_existing=True)
+    if study is None or study.lab_id != lab_id:
+        raise NotFoundError("optimisation study", study_id)
+    return study
+
+
+def list_studies(session: Session, lab_id: int, page: int = 1, page_size: int = 50) -> tuple[list, int]:
+    query = select(OptimisationStudy).where(OptimisationStudy.lab_id == lab_id)
+    total = session.scalar(select(func.count()).select_from(query.subquery())) or 0
+    items = session.scalars(query.order_by(OptimisationStudy.id.desc()).offset((page - 1) * page_size).limit(page_size))
+    return list(items), int(total)
+
+
+def study_state(session: Session, study: OptimisationStudy) -> str:
+    """From the lane jobs: running while any runs, else failed / cancelled / succeeded / queued."""
+    states = set(session.scalars(select(Job.state).where(Job.id.in_(study.job_ids or [-1]))))
+    for state in ("running", "failed", "cancelled", "queued"):
+        if state in states:
+            return state
+    return "succeeded" if states else "queued"
+
+
+def trials_done(session: Session, study_id: int) -> int:
+    return int(session.scalar(select(func.count()).where(OptimisationDesign.study_id == study_id)) or 0)
+
+
+def cancel_study(session: Session, lab_id: int, study_id: int) -> OptimisationStudy:
+    """Cancel every lane job (as the job system cancels: at once if idle, else flagged)."""
+    study = get_study(session, lab_id, study_id)
+    for job_id in study.job_ids:
+        jobs.request_cancel(session, lab_id, job_id)
+    return get_study(session, lab_id, study_id)
+
+
+def _spec(study: OptimisationStudy) -> StudyIn:
+    return StudyIn.model_validate(study.problem)
+
+
+def design_to_dict(row: OptimisationDesign, with_design: bool = True) -> dict[str, Any]:
+    out = {"trial_number": row.trial_number, "job_id": row.job_id, "lane": row.lane, "chunk_index": row.chunk_index,
+           "feasible": row.feasible, "variables": row.variables, "responses": row.responses,
+           "per_swing": row.per_swing, "constraints": row.constraints, "objective_values": row.objective_values}
+    if with_design:
+        out["design"] = row.design
+    return out
+
+
+def list_designs(session: Session, lab_id: int, study_id: int, *, feasible: bool | None = None, page: int = 1,
+                 page_size: int = 100, with_design: bool = False) -> tuple[list[dict], int]:
+    get_study(session, lab_id, study_id)
+    query = select(OptimisationDesign).where(OptimisationDesign.study_id == study_id)
+    if feasible is not None:
+        query = query.where(OptimisationDesign.feasible.is_(feasible))
+    total = session.scalar(select(func.count()).select_from(query.subquery())) or 0
+    rows = session.scalars(query.order_by(OptimisationDesign.trial_number).offset((page - 1) * page_size)
+                           .limit(page_size))
+    return [design_to_dict(r, with_design) for r in rows], int(total)
+
+
+def best_designs(session: Session, lab_id: int, study_id: int, limit: int = 5) -> list[dict]:
+    """The best feasible designs on the first objective, best first."""
+    study = get_study(session, lab_id, study_id)
+    direction = engine.directions_of(_spec(study))[0]
+    order = OptimisationDesign.objective_0.asc() if direction == "minimize" else OptimisationDesign.objective_0.desc()
+    rows = session.scalars(select(OptimisationDesign).where(OptimisationDesign.study_id == study_id,
+                                                            OptimisationDesign.feasible.is_(True))
+                           .order_by(order, OptimisationDesign.trial_number).limit(limit))
+    return [design_to_dict(r) for r in rows]
+
+
+def nondominated_mask(values: np.ndarray, directions: list[str]) -> np.ndarray:
+    """Rows of ``values`` (n, k) that no other row dominates, objectives signed by ``directions``."""
+    signed = values * np.array([1.0 if d == "minimize" else -1.0 for d in directions])
+    n = signed.shape[0]
+    keep = np.ones(n, dtype=bool)
+    for i in range(n):
+        if not keep[i]:
+            continue
+        dominated_by = np.all(signed <= signed[i], axis=1) & np.any(signed < signed[i], axis=1)
+        if dominated_by.any():
+            keep[i] = False
+            continue
+        dominates = np.all(signed[i] <= signed, axis=1) & np.any(signed[i] < signed, axis=1)
+        keep &= ~dominates
+    return keep
+
+
+def pareto_front(session: Session, lab_id: int, study_id: int) -> dict[str, Any]:
+    """The feasible non-dominated designs (one objective: the best design)."""
+    study = get_study(session, lab_id, study_id)
+    spec = _spec(study)
+    rows = list(session.scalars(select(OptimisationDesign).where(OptimisationDesign.study_id == study_id,
+                                                                 OptimisationDesign.feasible.is_(True))
+                                .order_by(OptimisationDesign.trial_number)))
+    objectives = [o.name for o in spec.objectives]
+    if not rows:
+        return {"objectives": objectives, "directions": engine.directions_of(spec), "items": []}
+    mask = nondominated_mask(np.array([r.objective_values for r in rows], dtype=float), engine.directions_of(spec))
+    front = sorted((r for r, m in zip(rows, mask, strict=True) if m), key=lambda r: r.objective_values)
+    return {"objectives": objectives, "directions": engine.directions_of(spec),
+            "items": [design_to_dict(r, with_design=False) for r in front]}
+
+
+def _table_row(label: str, evaluation: dict[str, Any] | None, trial_number: int | None = None) -> dict[str, Any]:
+    r = (evaluation or {}).get("responses", {})
+    return {"design": label, "trial_number": trial_number, "ball_speed_mph": r.get("ball_speed_mph"),
+            "dispersion_deg": r.get("dispersion_deg"), "launch_deg": r.get("launch_deg"),
+            "backspin_rpm": r.get("backspin_rpm"), "y_rotation_rad_s": r.get("y_rotation_rad_s"),
+            "carry_yd": r.get("carry_yd"), "mass_g": r.get("mass_g")}
+
+
+def summary(session: Session, lab_id: int, study_id: int, top: int = 7) -> dict[str, Any]:
+    """A Table-10-style summary: baseline and best designs, next to the thesis's Table 10."""
+    study = get_study(session, lab_id, study_id)
+    best = best_designs(session, lab_id, study_id, limit=top)
+    base = study.baseline
+    rows = [_table_row("baseline", base)] + [_table_row(f"trial {b['trial_number']}", b, b["trial_number"])
+                                             for b in best]
+    base_spin = (base or {}).get("responses", {}).get("backspin_rpm")
+    for row in rows:
+        spin = row["backspin_rpm"]
+        # Thesis "performance #": backspin relative to a reference design; here relative to our baseline.
+        row["backspin_vs_baseline"] = None if not base_spin or spin is None else spin / base_spin
+    feasible = int(session.scalar(select(func.count()).where(OptimisationDesign.study_id == study_id,
+                                                             OptimisationDesign.feasible.is_(True))) or 0)
+    from app.physics import units
+
+    thesis = [{**t, "ball_speed_mph": round(units.mps_to_mph(units.in_to_m(t["velocity_in_s"])), 1)}
+              for t in THESIS_TABLE10]
+    return {"study_id": study.id, "name": study.name, "state": study_state(session, study),
+            "trials_done": trials_done(session, study_id), "n_trials": study.n_trials, "feasible_trials": feasible,
+            "objectives": [o.name for o in _spec(study).objectives], "rows": rows, "thesis_table10": thesis}
+
+
+def profiles(session: Session, lab_id: int, study_id: int, top: int = 5) -> dict[str, Any]:
+    """EI profiles (in fitters' units too) of the best designs next to the baseline, for charts."""
+    study = get_study(session, lab_id, study_id)
+    from app.physics import units
+
+    def series(label: str, design: dict[str, Any] | None) -> dict[str, Any] | None:
+        if design is None:
+            return None
+        p = design["profile"]
+        return {"label": label, "position_mm": p["position_mm"], "ei_nm2": p["ei_nm2"],
+                "position_in": [units.m_to_in(units.mm_to_m(x)) for x in p["position_mm"]],
+                "mass_g": units.kg_to_g(p["mass_kg"]),
+                "outer_radius_mm": (design.get("geometry") or {}).get("outer_radius_mm"),
+                "wall_mm": (design.get("geometry") or {}).get("wall_mm")}
+
+    base = series("baseline", (study.baseline or {}).get("design"))
+    best = [series(f"trial {b['trial_number']}", b["design"]) for b in best_designs(session, lab_id, study_id, top)]
+    return {"study_id": study.id, "baseline": base, "best": best,
+            "fixed_tip_in": dz.THESIS_TIP_FIXED_IN, "fixed_butt_in": dz.THESIS_BUTT_FIXED_IN}
+
+
+def study_to_dict(session: Session, study: OptimisationStudy) -> dict[str, Any]:
+    best = best_designs(session, study.lab_id, study.id, limit=1)
+    return {"id": study.id, "name": study.name, "state": study_state(session, study), "n_trials": study.n_trials,
+            "trials_done": trials_done(session, study.id), "lanes": study.lanes, "job_ids": list(study.job_ids),
+            "problem": study.problem, "best": best[0] if best else None, "baseline": study.baseline,
+            "created_at": study.created_at}

@@ -1,0 +1,660 @@
+"""The lab's test machines as beam finite-element models (thesis 2.2, 2.3; physics-notes 2).
+
+From a shaft's EI profile (:class:`~app.physics.profile.EIProfile`) these models predict
+what the lab's other machines would read:
+
+* zonal frequencies: first natural frequency of the tip end cantilevered at 991, 787,
+  584 and 381 mm (or any lengths), with a tip mass; clamp rigid, or a pin plus a
+  rotational spring (thesis 2.2.2-2.2.3);
+* buckling kickpoint: pinned-pinned column (41.5 in), linearised prebuckling
+  ``(K_M + lambda K_G) z = 0`` (eq. 2.3-5), critical load and where the mode peaks;
+* static kickpoint: cantilever (1.05 m) with 2 lbf at the tip (eq. 2.3-10); tip
+  deflection and where the shaft is furthest from the tip-to-clamp chord.
+
+Positions are from the tip.  Every model runs on a stack of shafts at once
+(:func:`run_lab_suite_batch`); the single-shaft functions are the stack of one.
+
+Numerics: banded global matrices (:mod:`app.physics.beam`), a banded Cholesky factor of
+the stiffness, and inverse iteration for the lowest eigenpair.  For these problems the
+first eigenvalue is well separated (``lambda_1 / lambda_2`` is about 1/4 for the column and
+well under 1/10 for a cantilever with a tip mass), so the iteration converges in 5-20
+steps; it stops when the normalised mode changes by less than 1e-10, which leaves the
+Rayleigh-quotient eigenvalue accurate to near machine precision.  A member that fails to
+converge falls back to a dense ``scipy.linalg.eigh``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+from app.physics import beam
+from app.physics.profile import EIProfile, ProfileError
+from app.physics.units import N_PER_LBF, hz_to_cpm, in_to_m, mm_to_m
+
+ZONES_MM = (991.0, 787.0, 584.0, 381.0)
+BUCKLING_LENGTH_MM = 1000.0 * in_to_m(41.5)
+STATIC_LENGTH_MM = 1050.0
+STATIC_LOAD_N = 2.0 * N_PER_LBF
+DEFAULT_TIP_MASS_G = 200.0
+DEFAULT_MAX_ELEMENT_MM = 25.0
+
+_MODE_TOL = 1e-10
+_MAX_ITER = 400
+_DENSE_MATVEC_MAX_DOF = 400
+
+
+class LabConfigError(ProfileError):
+    """A lab-test setting that cannot be used (``.field``, ``.row`` (None), ``.reason``)."""
+
+
+def _positive(value, field_name: str, allow_zero: bool = False) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise LabConfigError(field_name, f"must be a number, got {value!r}") from None
+    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        raise LabConfigError(field_name, f"must be a finite number {'>=' if allow_zero else '>'} 0, got {v!r}")
+    return v
+
+
+@dataclass(frozen=True)
+class LabSuiteConfig:
+    """Settings of the lab-test suite; defaults are the thesis's machines.
+
+    Parameters
+    ----------
+    cantilever_mm : tuple of float
+        Free lengths of the zonal test, mm from the tip (991, 787, 584, 381 mm).
+    tip_mass_g : float
+        Point mass at the tip in the zonal test (g), 200 g by default.
+    tip_rotary_inertia_kg_m2 : float
+        Rotary inertia of the tip mass about the bending axis (kg m^2), 0 by default.
+    clamp_stiffness_nm_per_rad : float or None
+        None: rigid clamp only.  A value: the suite also reports the zonal test with the
+        clamp as a pin plus this rotational spring (N m/rad), under ``zonal_spring``.
+    buckling_length_mm : float
+        Pinned-pinned column length from the tip (mm), 41.5 in.
+    static_length_mm : float
+        Cantilever length of the static test from the tip (mm), 1050 mm.
+    static_load_n : float
+        Tip load of the static test (N), 2 lbf.
+    max_element_mm : float
+        Largest finite element (mm); 25 mm as in the thesis.
+    """
+
+    cantilever_mm: tuple = ZONES_MM
+    tip_mass_g: float = DEFAULT_TIP_MASS_G
+    tip_rotary_inertia_kg_m2: float = 0.0
+    clamp_stiffness_nm_per_rad: float | None = None
+    buckling_length_mm: float = BUCKLING_LENGTH_MM
+    static_length_mm: float = STATIC_LENGTH_MM
+    static_load_n: float = STATIC_LOAD_N
+    max_element_mm: float = DEFAULT_MAX_ELEMENT_MM
+
+    def __post_init__(self):
+        zones = tuple(_positive(z, "cantilever_mm") for z in np.atleast_1d(self.cantilever_mm))
+        if not zones:
+            raise LabConfigError("cantilever_mm", "at least one cantilever length is needed")
+        object.__setattr__(self, "cantilever_mm", zones)
+        _positive(self.tip_mass_g, "tip_mass_g", allow_zero=True)
+        _positive(self.tip_rotary_inertia_kg_m2, "tip_rotary_inertia_kg_m2", allow_zero=True)
+        if self.clamp_stiffness_nm_per_rad is not None:
+            _positive(self.clamp_stiffness_nm_per_rad, "clamp_stiffness_nm_per_rad")
+        _positive(self.buckling_length_mm, "buckling_length_mm")
+        _positive(self.static_length_mm, "static_length_mm")
+        _positive(self.static_load_n, "static_load_n")
+        _positive(self.max_element_mm, "max_element_mm")
+
+    def to_dict(self) -> dict:
+        return {
+            "cantilever_mm": [float(z) for z in self.cantilever_mm],
+            "tip_mass_g": float(self.tip_mass_g),
+            "tip_rotary_inertia_kg_m2": float(self.tip_rotary_inertia_kg_m2),
+            "clamp_stiffness_nm_per_rad": (
+                None if self.clamp_stiffness_nm_per_rad is None else float(self.clamp_stiffness_nm_per_rad)
+            ),
+            "buckling_length_mm": float(self.buckling_length_mm),
+            "static_length_mm": float(self.static_length_mm),
+            "static_load_n": float(self.static_load_n),
+            "max_element_mm": float(self.max_element_mm),
+        }
+
+
+def _floats(a) -> list[float]:
+    return [float(v) for v in np.asarray(a, dtype=float)]
+
+
+@dataclass(frozen=True, eq=False)
+class ModeShape:
+    """A shape at the mesh nodes: ``x_m`` from the tip (m) and dimensionless ``w``."""
+
+    x_m: np.ndarray
+    w: np.ndarray
+
+    def to_dict(self) -> dict:
+        return {"x_m": _floats(self.x_m), "w": _floats(self.w)}
+
+
+@dataclass(frozen=True, eq=False)
+class ZonalResult:
+    """First natural frequency of one zonal test.
+
+    Attributes
+    ----------
+    cantilever_mm : float
+        Free length, tip to clamp (mm).
+    frequency_hz : float
+        First natural frequency (Hz).
+    clamp_stiffness_nm_per_rad : float or None
+        None for a rigid clamp.
+    tip_mass_kg : float
+    mode_shape : ModeShape
+        First mode at the nodes, normalised to ``w = 1`` at the tip.
+    """
+
+    cantilever_mm: float
+    frequency_hz: float
+    clamp_stiffness_nm_per_rad: float | None
+    tip_mass_kg: float
+    mode_shape: ModeShape
+
+    @property
+    def cpm(self) -> float:
+        """Frequency in cycles per minute, the unit fitters use."""
+        return hz_to_cpm(self.frequency_hz)
+
+    def to_dict(self) -> dict:
+        return {
+            "cantilever_mm": float(self.cantilever_mm),
+            "frequency_hz": float(self.frequency_hz),
+            "cpm": float(self.cpm),
+            "clamp_stiffness_nm_per_rad": (
+                None if self.clamp_stiffness_nm_per_rad is None else float(self.clamp_stiffness_nm_per_rad)
+            ),
+            "tip_mass_kg": float(self.tip_mass_kg),
+            "mode_shape": self.mode_shape.to_dict(),
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class BucklingResult:
+    """Buckling kickpoint (thesis 2.3.2-2.3.3).
+
+    Attributes
+    ----------
+    critical_load_n : float
+        Lowest critical compressive load (N).
+    max_deflection_from_tip_m : float
+        Where the buckled shape peaks, from the tip (m), located on the exact Hermite
+        cubics, not only at the nodes.
+    length_m : float
+        Column length (m).
+    mode_shape : ModeShape
+        Buckling mode, normalised to a peak of +1.
+    """
+
+    critical_load_n: float
+    max_deflection_from_tip_m: float
+    length_m: float
+    mode_shape: ModeShape
+
+    def to_dict(self) -> dict:
+        return {
+            "critical_load_n": float(self.critical_load_n),
+            "max_deflection_from_tip_m": float(self.max_deflection_from_tip_m),
+            "length_m": float(self.length_m),
+            "mode_shape": self.mode_shape.to_dict(),
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class StaticResult:
+    """Static kickpoint (thesis 2.3.4-2.3.5).
+
+    Attributes
+    ----------
+    tip_deflection_m : float
+        Tip deflection in the direction of the load (m), > 0.
+    max_deflection_from_tip_m : float
+        Where the shaft is furthest from the straight tip-to-clamp chord, from the tip (m),
+        on the exact Hermite cubics.
+    max_chord_offset_m : float
+        That largest distance from the chord (m).
+    load_n, length_m : float
+        Tip load (N) and cantilever length (m).
+    x_m, w_m : ndarray
+        Deflected shape at the nodes, from the tip (m), deflection in the load direction (m).
+    """
+
+    tip_deflection_m: float
+    max_deflection_from_tip_m: float
+    max_chord_offset_m: float
+    load_n: float
+    length_m: float
+    x_m: np.ndarray
+    w_m: np.ndarray
+
+    def to_dict(self) -> dict:
+        return {
+            "tip_deflection_m": float(self.tip_deflection_m),
+            "max_deflection_from_tip_m": float(self.max_deflection_from_tip_m),
+            "max_chord_offset_m": float(self.max_chord_offset_m),
+            "load_n": float(self.load_n),
+            "length_m": float(self.length_m),
+            "shape": {"x_m": _floats(self.x_m), "w_m": _floats(self.w_m)},
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class LabSuiteResult:
+    """Every lab test for one shaft.  ``zonal_spring`` is None without a clamp stiffness."""
+
+    zonal: list[ZonalResult]
+    buckling: BucklingResult
+    static: StaticResult
+    zonal_spring: list[ZonalResult] | None = None
+    config: LabSuiteConfig = field(default_factory=LabSuiteConfig)
+
+    def to_dict(self) -> dict:
+        out = {
+            "zonal": [z.to_dict() for z in self.zonal],
+            "buckling": self.buckling.to_dict(),
+            "static": self.static.to_dict(),
+            "config": self.config.to_dict(),
+        }
+        if self.zonal_spring is not None:
+            out["zonal_spring"] = [z.to_dict() for z in self.zonal_spring]
+        return out
+
+
+# ---------------------------------------------------------------------------------------
+# Stacks of shafts that share a mesh.
+
+
+@lru_cache(maxsize=512)
+def _cached_nodes(edges_key: tuple, x1_m: float, max_element_m: float) -> np.ndarray:
+    nodes = beam.mesh_nodes(0.0, x1_m, np.array(edges_key), max_element_m)
+    nodes.setflags(write=False)
+    return nodes
+
+
+def _group_key(profile: EIProfile) -> tuple:
+    return (profile.mapping, profile.position_mm.tobytes())
+
+
+class _Stack:
+    """Shafts measured at the same positions with the same mapping, so they share meshes."""
+
+    def __init__(self, profiles: list[EIProfile]):
+        self.profiles = profiles
+        self.first = profiles[0]
+        self.ei = np.stack([p.ei_nm2 for p in profiles])
+        coeffs = np.array([p.density_coefficients() for p in profiles])
+        self.rho_a = coeffs[:, :1]
+        self.rho_c = coeffs[:, 1:]
+        self._edges_key = tuple(self.first.region_edges_m().tolist())
+
+    def __len__(self):
+        return len(self.profiles)
+
+    def mesh(self, length_m: float, max_element_m: float) -> beam.Mesh:
+        return beam.Mesh(_cached_nodes(self._edges_key, float(length_m), float(max_element_m)))
+
+    def element_stiffness(self, mesh: beam.Mesh) -> np.ndarray:
+        """(B, n, 4, 4) element stiffness, following :func:`beam.element_properties`."""
+        x = mesh.x_m
+        if self.first.mapping == "regions":
+            lo, t = self.first.mapping_weights(mesh.mid_m)
+            ei_mid = (1.0 - t) * self.ei[:, lo] + t * self.ei[:, lo + 1]
+            return beam.element_stiffness(ei_mid, mesh.le_m)
+        lo, t = self.first.mapping_weights(x)
+        ei_nodes = (1.0 - t) * self.ei[:, lo] + t * self.ei[:, lo + 1]
+        return beam.element_stiffness(ei_nodes[:, :-1], mesh.le_m, ei_nodes[:, 1:])
+
+    def element_mass(self, mesh: beam.Mesh) -> np.ndarray:
+        rho = self.rho_a + self.rho_c * mesh.x_m[None, :]
+        return beam.element_mass(rho[:, :-1], mesh.le_m, rho[:, 1:])
+
+
+def _check_length(stack: _Stack, length_mm: float, field_name: str) -> None:
+    for p in stack.profiles:
+        if length_mm > p.length_mm + 1e-9:
+            raise LabConfigError(field_name, f"{length_mm:g} mm is longer than the shaft ({p.length_mm:g} mm)")
+
+
+def _normalised(x: np.ndarray) -> np.ndarray:
+    return x / np.sqrt(np.einsum("bi,bi->b", x, x))[:, None]
+
+
+def _dense_lowest(k_ab: np.ndarray, g_ab: np.ndarray):
+    """Reference: lowest eigenpair of ``K z = lambda G z`` by dense ``scipy.linalg.eigh``.
+
+    Solves ``G z = mu K z`` (K is positive definite, G may be singular where DOFs are
+    constrained) for the largest ``mu = 1 / lambda``.
+    """
+    from scipy.linalg import eigh
+
+    k = beam.banded_to_dense(k_ab)
+    g = beam.banded_to_dense(g_ab)
+    n = k.shape[-1]
+    lam = np.empty(k.shape[0])
+    vec = np.empty(k.shape[:2])
+    for b in range(k.shape[0]):
+        mu, z = eigh(g[b], k[b], subset_by_index=[n - 1, n - 1])
+        lam[b] = 1.0 / mu[0]
+        vec[b] = z[:, 0] / np.linalg.norm(z[:, 0])
+    return lam, vec
+
+
+def lowest_eigenpairs(k_ab: np.ndarray, g_ab: np.ndarray, start: np.ndarray):
+    """Lowest eigenpair of ``K z = lambda G z`` for a stack, by inverse iteration.
+
+    Parameters
+    ----------
+    k_ab : ndarray, shape (B, N, 4)
+        Stiffness, positive definite, lower band storage (:func:`beam.assemble_banded`).
+    g_ab : ndarray, shape (B, N, 4)
+        Mass (vibration) or unit-compression geometric stiffness (buckling); symmetric
+        positive semi-definite.
+    start : ndarray, shape (B, N)
+        Starting vectors with a component along the first mode.
+
+    Returns
+    -------
+    lam : ndarray, shape (B,)
+        Lowest eigenvalue (rad^2/s^2 for vibration, N for buckling).
+    z : ndarray, shape (B, N)
+        Its eigenvector, unit 2-norm.
+    """
+    chol = beam.BandedCholesky(k_ab)
+    if chol.uses_lapack and k_ab.shape[1] <= _DENSE_MATVEC_MAX_DOF:
+        # A few small matrices: a dense matvec is cheaper than the banded one's numpy calls.
+        g_dense = beam.banded_to_dense(g_ab)
+
+        def g_times(v):
+            return np.einsum("bij,bj->bi", g_dense, v)
+    else:
+
+        def g_times(v):
+            return beam.banded_matvec(g_ab, v)
+
+    x = _normalised(start)
+    mu = np.zeros(x.shape[0])
+    converged = np.zeros(x.shape[0], dtype=bool)
+    for _ in range(_MAX_ITER):
+        gx = g_times(x)
+        y = chol.solve(gx)
+        # Rayleigh quotient of K^-1 G in the G inner product: mu -> 1 / lambda_1.
+        mu = np.einsum("bi,bi->b", gx, y) / np.einsum("bi,bi->b", gx, x)
+        y = _normalised(y)
+        converged = np.max(np.abs(y - x), axis=1) < _MODE_TOL
+        x = y
+        if converged.all():
+            break
+    lam = 1.0 / mu
+    if not converged.all():
+        bad = np.flatnonzero(~converged)
+        lam[bad], x[bad] = _dense_lowest(k_ab[bad], g_ab[bad])
+    return lam, x
+
+
+def _zonal_stack(stack: _Stack, cantilever_mm: float, tip_mass_kg: float, rotary_kg_m2: float,
+                 clamp_stiffnesses: tuple, max_element_m: float) -> dict:
+    """Zonal frequency for each clamp in ``clamp_stiffnesses`` (None = rigid).
+
+    Returns ``{clamp: (frequency_hz (B,), mesh x_m, w (B, n+1))}``.
+    """
+    length_m = mm_to_m(cantilever_mm)
+    mesh = stack.mesh(length_m, max_element_m)
+    k0 = beam.assemble_banded(stack.element_stiffness(mesh))
+    m0 = beam.assemble_banded(stack.element_mass(mesh))
+    m0[:, 0, 0] += tip_mass_kg
+    m0[:, 1, 0] += rotary_kg_m2
+    w_clamp, th_clamp = mesh.n_dof - 2, mesh.n_dof - 1
+    start = np.zeros((len(stack), mesh.n_dof))
+    start[:, 0:-2:2] = 1.0
+    out = {}
+    for clamp in clamp_stiffnesses:
+        k_ab, m_ab = k0.copy(), m0.copy()
+        if clamp is None:
+            dofs = [w_clamp, th_clamp]
+        else:
+            dofs = [w_clamp]
+            k_ab[:, th_clamp, 0] += clamp
+        beam.constrain_banded(k_ab, dofs, 1.0)
+        beam.constrain_banded(m_ab, dofs, 0.0)
+        lam, z = lowest_eigenpairs(k_ab, m_ab, start)
+        w = z[:, 0::2]
+        out[clamp] = (np.sqrt(lam) / (2.0 * math.pi), mesh.x_m, w / w[:, :1])
+    return out
+
+
+def _buckling_stack(stack: _Stack, length_m: float, max_element_m: float):
+    mesh = stack.mesh(length_m, max_element_m)
+    k_ab = beam.assemble_banded(stack.element_stiffness(mesh))
+    # Unit tension: (K_M + lambda K_G(-1)) z = 0  <=>  K_M z = lambda K_G(+1) z.
+    g_one = beam.assemble_banded(beam.element_geometric(np.ones(mesh.n_elements), mesh.le_m))
+    g_ab = np.broadcast_to(g_one, k_ab.shape).copy()
+    pins = [0, mesh.n_dof - 2]
+    beam.constrain_banded(k_ab, pins, 1.0)
+    beam.constrain_banded(g_ab, pins, 0.0)
+    s = math.pi * mesh.x_m / length_m
+    start = np.zeros((len(stack), mesh.n_dof))
+    start[:, 0::2] = np.sin(s)
+    start[:, 1::2] = math.pi / length_m * np.cos(s)
+    lam, z = lowest_eigenpairs(k_ab, g_ab, start)
+    w, th = z[:, 0::2], z[:, 1::2]
+    x_peak, w_peak = beam.hermite_abs_max(mesh.x_m, w, th)
+    return lam, x_peak, mesh.x_m, w / w_peak[:, None]
+
+
+def _static_stack(stack: _Stack, length_m: float, load_n: float, max_element_m: float):
+    mesh = stack.mesh(length_m, max_element_m)
+    k_ab = beam.assemble_banded(stack.element_stiffness(mesh))
+    clamp = [mesh.n_dof - 2, mesh.n_dof - 1]
+    beam.constrain_banded(k_ab, clamp, 1.0)
+    f = np.zeros((len(stack), mesh.n_dof))
+    f[:, 0] = load_n
+    u = beam.BandedCholesky(k_ab).solve(f)
+    w, th = u[:, 0::2], u[:, 1::2]
+    w_tip = w[:, :1]
+    # Offset from the tip-to-clamp chord, also a cubic inside each element.
+    chord = w_tip * (1.0 - mesh.x_m[None, :] / length_m)
+    offset = chord - w
+    offset_slope = -w_tip / length_m - th
+    x_max, off_max = beam.hermite_abs_max(mesh.x_m, offset, offset_slope)
+    return w_tip[:, 0], x_max, np.abs(off_max), mesh.x_m, w
+
+
+def _stacks(profiles) -> tuple[list[_Stack], list[tuple[int, int]]]:
+    """Group profiles into stacks; also where each input lands: (stack index, row)."""
+    groups: dict[tuple, list[int]] = defaultdict(list)
+    for i, p in enumerate(profiles):
+        if not isinstance(p, EIProfile):
+            raise LabConfigError("profiles", f"item {i} is a {type(p).__name__}, not an EIProfile")
+        groups[_group_key(p)].append(i)
+    stacks, where = [], [(0, 0)] * len(profiles)
+    for s, idx in enumerate(groups.values()):
+        stacks.append(_Stack([profiles[i] for i in idx]))
+        for row, i in enumerate(idx):
+            where[i] = (s, row)
+    return stacks, where
+
+
+def run_lab_suite_batch(profiles, config: LabSuiteConfig | None = None) -> list[LabSuiteResult]:
+    """Run the whole lab suite on many shafts in one call.
+
+    Shafts measured at the same positions with the same mapping share their meshes and
+    are solved together: element matrices as ``(B, n, 4, 4)`` arrays, banded Cholesky
+    factors and inverse iteration vectorised over the stack.
+
+    Parameters
+    ----------
+    profiles : sequence of EIProfile
+    config : LabSuiteConfig, optional
+
+    Returns
+    -------
+    list of LabSuiteResult, in the order of ``profiles``.
+
+    Raises
+    ------
+    LabConfigError
+        If a test length exceeds a shaft's length, naming the setting.
+    """
+    config = config or LabSuiteConfig()
+    profiles = list(profiles)
+    if not profiles:
+        return []
+    stacks, where = _stacks(profiles)
+    h = mm_to_m(config.max_element_mm)
+    tip_kg = config.tip_mass_g * 1e-3
+    clamps = (None,) if config.clamp_stiffness_nm_per_rad is None else (None, config.clamp_stiffness_nm_per_rad)
+    per_stack = []
+    for stack in stacks:
+        for z in config.cantilever_mm:
+            _check_length(stack, z, "cantilever_mm")
+        _check_length(stack, config.buckling_length_mm, "buckling_length_mm")
+        _check_length(stack, config.static_length_mm, "static_length_mm")
+        zonal = {
+            z: _zonal_stack(stack, z, tip_kg, config.tip_rotary_inertia_kg_m2, clamps, h)
+            for z in config.cantilever_mm
+        }
+        buck = _buckling_stack(stack, mm_to_m(config.buckling_length_mm), h)
+        stat = _static_stack(stack, mm_to_m(config.static_length_mm), config.static_load_n, h)
+        per_stack.append((zonal, buck, stat))
+
+    results = []
+    for s, row in where:
+        zonal, buck, stat = per_stack[s]
+
+        def zonal_list(clamp, zonal=zonal, row=row):
+            out = []
+            for z in config.cantilever_mm:
+                f_hz, x_m, w = zonal[z][clamp]
+                out.append(ZonalResult(z, float(f_hz[row]), clamp, tip_kg, ModeShape(x_m, w[row])))
+            return out
+
+        lam, x_peak, bx, bw = buck
+        tip, x_max, off, sx, sw = stat
+        results.append(
+            LabSuiteResult(
+                zonal=zonal_list(None),
+                zonal_spring=None if len(clamps) == 1 else zonal_list(clamps[1]),
+                buckling=BucklingResult(float(lam[row]), float(x_peak[row]), mm_to_m(config.buckling_length_mm),
+                                        ModeShape(bx, bw[row])),
+                static=StaticResult(float(tip[row]), float(x_max[row]), float(off[row]), float(config.static_load_n),
+                                    mm_to_m(config.static_length_mm), sx, sw[row]),
+                config=config,
+            )
+        )
+    return results
+
+
+def run_lab_suite(profile: EIProfile, config: LabSuiteConfig | None = None) -> LabSuiteResult:
+    """Run the whole lab suite on one shaft: zonal (rigid, and spring if configured),
+    buckling and static.  See :func:`run_lab_suite_batch`."""
+    return run_lab_suite_batch([profile], config)[0]
+
+
+def zonal_frequencies(
+    profile: EIProfile,
+    cantilever_mm=ZONES_MM,
+    tip_mass_kg: float = DEFAULT_TIP_MASS_G * 1e-3,
+    clamp_stiffness_nm_per_rad: float | None = None,
+    tip_rotary_inertia_kg_m2: float = 0.0,
+    max_element_mm: float = DEFAULT_MAX_ELEMENT_MM,
+) -> list[ZonalResult]:
+    """First natural frequency of the tip end cantilevered at each length (thesis 2.2).
+
+    Parameters
+    ----------
+    profile : EIProfile
+    cantilever_mm : sequence of float
+        Free lengths from the tip (mm); the thesis's zones are 991, 787, 584, 381 mm.
+    tip_mass_kg : float
+        Point mass at the free tip (kg); 0.2 kg by default.
+    clamp_stiffness_nm_per_rad : float or None
+        None: rigid clamp (w = theta = 0).  A value: pin (w = 0) plus a rotational spring
+        of this stiffness (N m/rad), the thesis's model of the Fujikura air clamp.
+    tip_rotary_inertia_kg_m2 : float
+        Rotary inertia of the tip mass (kg m^2).
+    max_element_mm : float
+        Largest element (mm).
+
+    Returns
+    -------
+    list of ZonalResult, one per length.
+    """
+    tip_mass_kg = _positive(tip_mass_kg, "tip_mass_kg", allow_zero=True)
+    config = LabSuiteConfig(cantilever_mm=tuple(np.atleast_1d(cantilever_mm)), tip_mass_g=tip_mass_kg * 1e3,
+                            tip_rotary_inertia_kg_m2=tip_rotary_inertia_kg_m2, max_element_mm=max_element_mm,
+                            clamp_stiffness_nm_per_rad=clamp_stiffness_nm_per_rad)
+    stack = _Stack([profile])
+    for z in config.cantilever_mm:
+        _check_length(stack, z, "cantilever_mm")
+    clamp = config.clamp_stiffness_nm_per_rad
+    out = []
+    for z in config.cantilever_mm:
+        f_hz, x_m, w = _zonal_stack(stack, z, tip_mass_kg, config.tip_rotary_inertia_kg_m2, (clamp,),
+                                    mm_to_m(config.max_element_mm))[clamp]
+        out.append(ZonalResult(z, float(f_hz[0]), clamp, float(tip_mass_kg), ModeShape(x_m, w[0])))
+    return out
+
+
+def buckling_kickpoint(profile: EIProfile, length_m: float = mm_to_m(BUCKLING_LENGTH_MM),
+                       max_element_mm: float = DEFAULT_MAX_ELEMENT_MM) -> BucklingResult:
+    """Critical load and peak position of a pinned-pinned column (thesis 2.3.2, eq. 2.3-5).
+
+    Parameters
+    ----------
+    profile : EIProfile
+    length_m : float
+        Column length from the tip (m); 41.5 in (1.0541 m) by default.
+    max_element_mm : float
+        Largest element (mm).
+
+    Returns
+    -------
+    BucklingResult
+        Lowest positive ``lambda`` of ``(K_M + lambda K_G) z = 0`` for a unit compression,
+        i.e. the critical load (N), and where ``|z|`` peaks, from the tip.
+    """
+    length_mm = _positive(length_m, "buckling_length_m") * 1e3
+    stack = _Stack([profile])
+    _check_length(stack, length_mm, "buckling_length_m")
+    lam, x_peak, x_m, w = _buckling_stack(stack, length_m, mm_to_m(_positive(max_element_mm, "max_element_mm")))
+    return BucklingResult(float(lam[0]), float(x_peak[0]), float(length_m), ModeShape(x_m, w[0]))
+
+
+def static_kickpoint(profile: EIProfile, length_m: float = mm_to_m(STATIC_LENGTH_MM), load_n: float = STATIC_LOAD_N,
+                     max_element_mm: float = DEFAULT_MAX_ELEMENT_MM) -> StaticResult:
+    """Tip deflection and chord-offset point of a cantilever with a tip load (thesis 2.3.4).
+
+    Parameters
+    ----------
+    profile : EIProfile
+    length_m : float
+        Clamp distance from the tip (m); 1.05 m by default.
+    load_n : float
+        Tip load (N); 2 lbf by default.
+    max_element_mm : float
+        Largest element (mm).
+
+    Returns
+    -------
+    StaticResult
+        Solution of ``K w = F`` (eq. 2.3-10); the largest distance from the tip-to-clamp
+        chord and its position are found on the exact Hermite cubics.
+    """
+    length_mm = _positive(length_m, "static_length_m") * 1e3
+    load_n = _positive(load_n, "static_load_n")
+    stack = _Stack([profile])
+    _check_length(stack, length_mm, "static_length_m")
+    tip, x_max, off, x_m, w = _static_stack(stack, length_m, load_n, mm_to_m(_positive(max_element_mm, "max_element_mm")))
+    return StaticResult(float(tip[0]), float(x_max[0]), float(off[0]), load_n, float(length_m), x_m, w[0])

@@ -1,0 +1,1 @@
+"""Shaft library: shafts, their tags and immutable EI measurement sets (issue 3)."""

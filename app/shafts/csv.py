@@ -1,0 +1,212 @@
+"""EI-profile CSV files as measuring machines write them.
+
+Tolerant of form, strict about meaning:
+
+- separator ``,`` or ``;``, sniffed from the header line; with ``;`` a decimal comma
+  (``30,5``) is read as ``30.5``, as European machines write it;
+- an optional UTF-8 byte-order mark, CRLF or LF line ends, blank lines anywhere;
+- case-insensitive header names with the unit in the name: a position column
+  ``position_mm``, ``position_in`` or ``position_m`` (distance from the tip) and an EI
+  column ``ei_nm2`` or ``ei_lbf_in2``;
+- other columns (a machine's load, deflection or temperature readings) are ignored and
+  reported in :attr:`ParsedCsv.ignored_columns`; two columns for the same quantity
+  (``position_mm`` and ``position_in``) are ambiguous and rejected.
+
+Rejected with the 1-based data row (header = row 0) and the column as written in the
+header: empty files, text that is not UTF-8, missing columns, rows with the wrong number
+of cells, cells that are not plain decimal numbers (``NaN``, ``inf``, ``1_000``, empty),
+and more than ``max_rows`` data rows.  The physical meaning (EI > 0, positions strictly
+increasing and on the shaft, at least 3 points) is checked by
+:func:`app.physics.profile.profile_from_points`; :func:`locate_profile_error` turns its
+:class:`~app.physics.profile.ProfileError` into the CSV's row and column.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import re
+from dataclasses import dataclass
+
+from app.physics.profile import ProfileError
+from app.physics.units import MM_PER_IN, lbf_in2_to_nm2, m_to_mm
+from app.shafts.errors import InputError
+
+FILE_LOC = ("body", "file")
+
+# Header name -> factor or function giving the SI-at-the-API value (mm, N m^2).
+POSITION_COLUMNS = {
+    "position_mm": lambda v: v,
+    "position_in": lambda v: v * MM_PER_IN,
+    "position_m": m_to_mm,
+}
+EI_COLUMNS = {
+    "ei_nm2": lambda v: v,
+    "ei_lbf_in2": lbf_in2_to_nm2,
+}
+
+# Plain decimal numbers only: float() would also take "nan", "inf" and "1_000".
+_NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
+_DECIMAL_COMMA = re.compile(r"[+-]?\d+,\d+(?:[eE][+-]?\d+)?")
+_NON_FINITE = {"nan", "+nan", "-nan", "inf", "+inf", "-inf", "infinity", "+infinity", "-infinity"}
+
+
+@dataclass(frozen=True)
+class ParsedCsv:
+    """An EI-profile CSV, converted to the API's units.
+
+    Attributes
+    ----------
+    position_mm : list of float
+        Positions from the tip (mm), in file order.
+    ei_nm2 : list of float
+        Bending stiffness (N m^2), in file order.
+    rows : list of int
+        The 1-based data row each point came from (blank lines keep their number).
+    position_column, ei_column : str
+        The header names the values were read from (``"position_in"`` ...).
+    ignored_columns : tuple of str
+        Other header names, whose values were not read.
+    separator : str
+        ``","`` or ``";"``.
+    """
+
+    position_mm: list[float]
+    ei_nm2: list[float]
+    rows: list[int]
+    position_column: str
+    ei_column: str
+    ignored_columns: tuple[str, ...]
+    separator: str
+
+    def column_for(self, field: str) -> str:
+        """The header name of the file column that holds the API field ``field``."""
+        return {"position_mm": self.position_column, "ei_nm2": self.ei_column}.get(field, field)
+
+
+def _decode(data: bytes) -> str:
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n")
+        raise InputError(FILE_LOC, f"not UTF-8 text (byte {exc.start})", row=line) from None
+
+
+def _sniff_separator(header: str) -> str:
+    # The header holds only names, so whichever separator it contains is the one.
+    if ";" in header and "," not in header:
+        return ";"
+    if "," in header:
+        return ","
+    raise InputError(
+        FILE_LOC,
+        "header must name a position and an EI column separated by ',' or ';', "
+        f"e.g. 'position_mm,ei_nm2'; got {header.strip()[:80]!r}",
+        row=0,
+    )
+
+
+def _pick_column(header: list[str], accepted: dict, quantity: str) -> int:
+    found = [i for i, name in enumerate(header) if name in accepted]
+    if not found:
+        names = ", ".join(accepted)
+        raise InputError(FILE_LOC, f"missing the {quantity} column: the header needs one of {names}",
+                         row=0, column=next(iter(accepted)))
+    if len(found) > 1:
+        both = " and ".join(header[i] for i in found)
+        raise InputError(FILE_LOC, f"ambiguous {quantity}: the header has both {both}",
+                         row=0, column=header[found[1]])
+    return found[0]
+
+
+def _number(cell: str, separator: str, row: int, column: str) -> float:
+    text = cell.strip()
+    if separator == ";" and _DECIMAL_COMMA.fullmatch(text):
+        text = text.replace(",", ".")
+    if _NUMBER.fullmatch(text):
+        return float(text)
+    if text.lower() in _NON_FINITE:
+        raise InputError(FILE_LOC, f"{text!r} is not a finite number", row=row, column=column)
+    if not text:
+        raise InputError(FILE_LOC, "empty cell", row=row, column=column)
+    raise InputError(FILE_LOC, f"not a number: {text[:40]!r}", row=row, column=column)
+
+
+def parse_ei_csv(data: bytes, *, max_rows: int) -> ParsedCsv:
+    """Read an EI-profile CSV file.
+
+    Parameters
+    ----------
+    data : bytes
+        The file as uploaded.
+    max_rows : int
+        Most data rows accepted (``Settings.max_csv_rows``).
+
+    Returns
+    -------
+    ParsedCsv
+        Points in mm from the tip and N m^2, not yet checked for physical meaning.
+
+    Raises
+    ------
+    InputError
+        With ``loc=("body", "file")``, the 1-based data row and the column name.
+    """
+    text = _decode(data)
+    lines = text.splitlines()
+    header_index = next((i for i, line in enumerate(lines) if line.strip()), None)
+    if header_index is None:
+        raise InputError(FILE_LOC, "the file is empty", row=0)
+    separator = _sniff_separator(lines[header_index])
+    reader = csv.reader(io.StringIO("\n".join(lines[header_index:])), delimiter=separator)
+    header = [name.strip().lower() for name in next(reader)]
+    duplicates = sorted({n for n in header if header.count(n) > 1 and n})
+    if duplicates:
+        raise InputError(FILE_LOC, f"column {duplicates[0]!r} appears twice in the header",
+                         row=0, column=duplicates[0])
+    pos_i = _pick_column(header, POSITION_COLUMNS, "position")
+    ei_i = _pick_column(header, EI_COLUMNS, "EI")
+    to_mm = POSITION_COLUMNS[header[pos_i]]
+    to_nm2 = EI_COLUMNS[header[ei_i]]
+
+    position_mm: list[float] = []
+    ei_nm2: list[float] = []
+    rows: list[int] = []
+    for row, cells in enumerate(reader, start=1):
+        if not any(c.strip() for c in cells):
+            continue
+        if len(rows) >= max_rows:
+            raise InputError(FILE_LOC, f"more than {max_rows} data rows (the limit is max_csv_rows)", row=row)
+        if len(cells) != len(header):
+            raise InputError(FILE_LOC, f"{len(cells)} cells, but the header has {len(header)} columns", row=row)
+        position_mm.append(float(to_mm(_number(cells[pos_i], separator, row, header[pos_i]))))
+        ei_nm2.append(float(to_nm2(_number(cells[ei_i], separator, row, header[ei_i]))))
+        rows.append(row)
+    if not rows:
+        raise InputError(FILE_LOC, "the file has a header but no data rows", row=1)
+    ignored = tuple(n for i, n in enumerate(header) if i not in (pos_i, ei_i))
+    return ParsedCsv(position_mm, ei_nm2, rows, header[pos_i], header[ei_i], ignored, separator)
+
+
+def locate_profile_error(parsed: ParsedCsv, err: ProfileError) -> InputError:
+    """The CSV location of a physics validation error on ``parsed``'s points.
+
+    A row-specific :class:`ProfileError` (its ``row`` is the 1-based point index) maps to
+    the file's data row and column; a shaft-level one (length, mass, too few points)
+    keeps its field name as the column.
+    """
+    row = parsed.rows[err.row - 1] if err.row is not None and 0 < err.row <= len(parsed.rows) else None
+    column = parsed.column_for(err.field)
+    # The physics speaks mm and N m^2; say so when the file used other units.
+    msg = err.reason if column == err.field else f"{err.reason} (after converting {column} to {err.field})"
+    return InputError(FILE_LOC, msg, row=row, column=column)
+
+
+def write_ei_csv(position_mm: list[float], ei_nm2: list[float]) -> str:
+    """An EI profile as a CSV that :func:`parse_ei_csv` reads back (``position_mm,ei_nm2``)."""
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(["position_mm", "ei_nm2"])
+    for p, e in zip(position_mm, ei_nm2, strict=True):
+        writer.writerow([repr(float(p)), repr(float(e))])
+    return out.getvalue()

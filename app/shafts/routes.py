@@ -1,0 +1,312 @@
+"""REST routes of the shaft library under ``/api/v1/shafts`` (docs/architecture.md, "Service contract").
+
+Routes parse, authorise, call :mod:`app.shafts.service` and commit once; the service never
+commits, so a request is one transaction and a failure stores nothing.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from typing import Annotated, Any, Literal
+
+from fastapi import APIRouter, File, Form, Header, Query, Request, Response, UploadFile
+from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import JSONResponse
+from pydantic import ValidationError
+from sqlalchemy.orm import Session
+
+from app.core.db import SessionDep
+from app.core.security import Principal, ReadPrincipal, WritePrincipal
+from app.core.settings import get_settings
+from app.shafts import service
+from app.shafts.csv import FILE_LOC, ParsedCsv, parse_ei_csv
+from app.shafts.errors import InputError
+from app.shafts.schemas import (
+    BulkImport,
+    BulkResult,
+    MeasurementIn,
+    MeasurementOut,
+    MeasurementSummary,
+    ShaftCreate,
+    ShaftFields,
+    ShaftOut,
+    ShaftPage,
+    ShaftUpdate,
+    SortKey,
+)
+
+router = APIRouter(prefix="/api/v1/shafts", tags=["shafts"])
+
+IdempotencyKeyHeader = Annotated[
+    str | None,
+    Header(alias="Idempotency-Key", description="A retry with the same key and body returns the original "
+                                                  "response; the same key with another body is a 422"),
+]
+REPLAYED_HEADER = "Idempotent-Replayed"
+
+
+# --- helpers -----------------------------------------------------------------------------------
+
+
+def _json(model: Any) -> Any:
+    return model.model_dump(mode="json") if hasattr(model, "model_dump") else model
+
+
+def _idempotent(session: Session, principal: Principal, key: str | None, fingerprint: str,
+                run: Callable[[], tuple[int, Any]]) -> JSONResponse:
+    """Run ``run`` (returning ``(status, json body)``) once per idempotency key, then commit."""
+    claim = None
+    if key is not None:
+        claim = service.claim_idempotency_key(session, principal.lab_id, key, fingerprint)
+        if isinstance(claim, tuple):
+            status, body = claim
+            return JSONResponse(body, status_code=status, headers={REPLAYED_HEADER: "true"})
+    status, body = run()
+    if claim is not None:
+        service.complete_idempotency_key(session, claim, status, body)
+    session.commit()
+    return JSONResponse(body, status_code=status)
+
+
+def _form_error(err: ValidationError, prefix: tuple = ("body",)) -> InputError:
+    first = err.errors()[0]
+    loc = tuple(str(p) for p in first["loc"]) or ("__root__",)
+    return InputError((*prefix, *loc), first["msg"])
+
+
+def _parse_csv(upload: UploadFile) -> ParsedCsv:
+    # The request-size middleware already bounds the body; the file is read once, here.
+    data = upload.file.read()
+    return parse_ei_csv(data, max_rows=get_settings().max_csv_rows)
+
+
+def _measurement_from_csv(parsed: ParsedCsv, external_id: str | None, measured_at: str | None,
+                          source: str | None, filename: str | None) -> MeasurementIn:
+    try:
+        return MeasurementIn(
+            points=[{"position_mm": p, "ei_nm2": e} for p, e in zip(parsed.position_mm, parsed.ei_nm2, strict=True)],
+            external_id=external_id or None, measured_at=measured_at or None,
+            source=source or filename or None,
+        )
+    except ValidationError as err:
+        first = err.errors()[0]
+        if first["loc"] and first["loc"][0] == "points":
+            raise InputError(FILE_LOC, first["msg"]) from None
+        raise _form_error(err) from None
+
+
+def _split_tags(tags: list[str]) -> list[str]:
+    return [t.strip() for item in tags for t in item.split(",") if t.strip()]
+
+
+# --- list and read -----------------------------------------------------------------------------
+
+
+@router.get("", response_model=ShaftPage, summary="List the lab's shafts")
+def list_shafts(
+    session: SessionDep,
+    principal: ReadPrincipal,
+    q: Annotated[str | None, Query(max_length=200, description="Substring of name or manufacturer")] = None,
+    manufacturer: Annotated[str | None, Query(max_length=120)] = None,
+    flex: Annotated[str | None, Query(max_length=32)] = None,
+    tag: Annotated[str | None, Query(max_length=64)] = None,
+    sort: SortKey = "name",
+    page: Annotated[int, Query(ge=1, le=1_000_000)] = 1,
+    page_size: Annotated[int, Query(ge=1, le=200)] = 50,
+) -> ShaftPage:
+    items, total = service.list_shafts(session, principal.lab_id, q=q, manufacturer=manufacturer, flex=flex,
+                                       tag=tag, sort=sort, page=page, page_size=page_size)
+    return ShaftPage(items=items, total=total, page=page, page_size=page_size)
+
+
+@router.get("/export", summary="Export the lab's library as JSON (re-importable) or CSV (one row per shaft)")
+def export_library(session: SessionDep, principal: ReadPrincipal,
+                   format: Literal["json", "csv"] = "json") -> Response:
+    if format == "csv":
+        return Response(service.export_library_csv(session, principal.lab_id), media_type="text/csv",
+                        headers={"Content-Disposition": 'attachment; filename="shaftlab-library.csv"'})
+    return JSONResponse(_json(service.export_json(session, principal.lab_id)),
+                        headers={"Content-Disposition": 'attachment; filename="shaftlab-library.json"'})
+
+
+# --- create ------------------------------------------------------------------------------------
+
+
+@router.post("", status_code=201, response_model=ShaftOut, summary="Create a shaft from JSON")
+def create_shaft(body: ShaftCreate, request: Request, session: SessionDep, principal: WritePrincipal,
+                 idempotency_key: IdempotencyKeyHeader = None) -> JSONResponse:
+    def run() -> tuple[int, Any]:
+        shaft = service.create_shaft(session, principal.lab_id, body, body.measurement)
+        return 201, _json(service.shaft_out(session, shaft))
+
+    fingerprint = service.request_fingerprint("POST", request.url.path, body.model_dump(mode="json"))
+    return _idempotent(session, principal, idempotency_key, fingerprint, run)
+
+
+@router.post("/upload", status_code=201, response_model=ShaftOut,
+             summary="Create a shaft from a CSV file of EI points and metadata form fields")
+def upload_shaft(
+    request: Request,
+    session: SessionDep,
+    principal: WritePrincipal,
+    file: Annotated[UploadFile, File(description="CSV: position_mm|position_in|position_m and "
+                                                 "ei_nm2|ei_lbf_in2 columns, ',' or ';'")],
+    name: Annotated[str, Form()],
+    length_in: Annotated[str, Form()],
+    mass_g: Annotated[str, Form()],
+    manufacturer: Annotated[str, Form()] = "",
+    model: Annotated[str, Form()] = "",
+    flex: Annotated[str, Form()] = "",
+    balance_point_in: Annotated[str | None, Form()] = None,
+    tip_diameter_in: Annotated[str | None, Form()] = None,
+    butt_diameter_in: Annotated[str | None, Form()] = None,
+    torque_deg: Annotated[str | None, Form()] = None,
+    notes: Annotated[str, Form()] = "",
+    tags: Annotated[list[str], Form(description="Comma-separated, or the field repeated")] = [],  # noqa: B006
+    external_id: Annotated[str | None, Form()] = None,
+    measured_at: Annotated[str | None, Form()] = None,
+    source: Annotated[str | None, Form()] = None,
+    idempotency_key: IdempotencyKeyHeader = None,
+) -> JSONResponse:
+    fields = {"name": name, "length_in": length_in, "mass_g": mass_g, "manufacturer": manufacturer,
+              "model": model, "flex": flex, "balance_point_in": balance_point_in or None,
+              "tip_diameter_in": tip_diameter_in or None, "butt_diameter_in": butt_diameter_in or None,
+              "torque_deg": torque_deg or None, "notes": notes, "tags": _split_tags(tags)}
+    try:
+        meta = ShaftFields.model_validate(fields)
+    except ValidationError as err:
+        raise _form_error(err) from None
+    parsed = _parse_csv(file)
+    measurement = _measurement_from_csv(parsed, external_id, measured_at, source, file.filename)
+
+    def run() -> tuple[int, Any]:
+        shaft = service.create_shaft(session, principal.lab_id, meta, measurement, parsed=parsed)
+        return 201, _json(service.shaft_out(session, shaft))
+
+    fingerprint = service.request_fingerprint(
+        "POST", request.url.path, {"meta": meta.model_dump(mode="json"), "measurement": measurement.model_dump(mode="json")})
+    return _idempotent(session, principal, idempotency_key, fingerprint, run)
+
+
+@router.post("/bulk", status_code=201, response_model=BulkResult,
+             summary="Create many shafts (with measurement history) in one transaction: all or none")
+def bulk_import(body: BulkImport, request: Request, session: SessionDep, principal: WritePrincipal,
+                idempotency_key: IdempotencyKeyHeader = None) -> JSONResponse:
+    def run() -> tuple[int, Any]:
+        shafts = service.bulk_import(session, principal.lab_id, body, max_shafts=get_settings().max_bulk_shafts)
+        stats = service._measurement_stats(session, [s.id for s in shafts])
+        items = [service._out(s, stats.get(s.id)) for s in shafts]
+        return 201, _json(BulkResult(created=len(items), items=items))
+
+    fingerprint = service.request_fingerprint("POST", request.url.path, body.model_dump(mode="json"))
+    return _idempotent(session, principal, idempotency_key, fingerprint, run)
+
+
+# --- one shaft ---------------------------------------------------------------------------------
+
+
+@router.get("/{shaft_id}", response_model=ShaftOut, summary="Get a shaft")
+def get_shaft(shaft_id: int, session: SessionDep, principal: ReadPrincipal) -> ShaftOut:
+    return service.shaft_out(session, service.get_shaft(session, principal.lab_id, shaft_id))
+
+
+@router.patch("/{shaft_id}", response_model=ShaftOut, summary="Change a shaft's metadata")
+def update_shaft(shaft_id: int, body: ShaftUpdate, session: SessionDep, principal: WritePrincipal) -> ShaftOut:
+    shaft = service.update_shaft(session, principal.lab_id, shaft_id, body)
+    out = service.shaft_out(session, shaft)
+    session.commit()
+    return out
+
+
+@router.delete("/{shaft_id}", status_code=204, summary="Delete a shaft with its measurements and analyses")
+def delete_shaft(shaft_id: int, session: SessionDep, principal: WritePrincipal) -> Response:
+    service.delete_shaft(session, principal.lab_id, shaft_id)
+    session.commit()
+    return Response(status_code=204)
+
+
+@router.get("/{shaft_id}/export", summary="Export one shaft: JSON (re-importable) or CSV of its latest EI points")
+def export_shaft(shaft_id: int, session: SessionDep, principal: ReadPrincipal,
+                 format: Literal["json", "csv"] = "json") -> Response:
+    if format == "csv":
+        return Response(service.export_shaft_csv(session, principal.lab_id, shaft_id), media_type="text/csv",
+                        headers={"Content-Disposition": f'attachment; filename="shaft-{shaft_id}.csv"'})
+    return JSONResponse(_json(service.export_json(session, principal.lab_id, shaft_id)))
+
+
+# --- measurement sets --------------------------------------------------------------------------
+
+
+@router.get("/{shaft_id}/measurements", response_model=list[MeasurementSummary],
+            summary="The shaft's measurement sets, oldest first")
+def list_measurements(shaft_id: int, session: SessionDep, principal: ReadPrincipal) -> list[MeasurementSummary]:
+    return service.list_measurements(session, principal.lab_id, shaft_id)
+
+
+@router.get("/{shaft_id}/measurements/{measurement_id}", response_model=MeasurementOut,
+            summary="One measurement set with its points")
+def get_measurement(shaft_id: int, measurement_id: int, session: SessionDep,
+                    principal: ReadPrincipal) -> MeasurementOut:
+    return service.measurement_out(service.get_measurement(session, principal.lab_id, shaft_id, measurement_id))
+
+
+_MEASUREMENT_BODY = {
+    "requestBody": {
+        "required": True,
+        "content": {
+            "application/json": {"schema": MeasurementIn.model_json_schema(ref_template="#/components/schemas/{model}")},
+            "multipart/form-data": {"schema": {
+                "type": "object", "required": ["file"],
+                "properties": {"file": {"type": "string", "format": "binary"},
+                               "external_id": {"type": "string"}, "measured_at": {"type": "string"},
+                               "source": {"type": "string"}}}},
+        },
+    }
+}
+
+
+@router.post("/{shaft_id}/measurements", status_code=201, response_model=MeasurementOut,
+             openapi_extra=_MEASUREMENT_BODY,
+             summary="Add a measurement set (JSON points or a CSV file); an external_id retry returns the original")
+async def add_measurement(shaft_id: int, request: Request, session: SessionDep, principal: WritePrincipal,
+                          idempotency_key: IdempotencyKeyHeader = None) -> JSONResponse:
+    content_type = request.headers.get("content-type", "").split(";")[0].strip().lower()
+    parsed: ParsedCsv | None = None
+    if content_type == "multipart/form-data":
+        form = await request.form()
+        upload = form.get("file")
+        if upload is None or isinstance(upload, str):
+            raise InputError(FILE_LOC, "a multipart measurement needs a 'file' part with the CSV")
+        data = await upload.read()
+        parsed = parse_ei_csv(data, max_rows=get_settings().max_csv_rows)
+        measurement = _measurement_from_csv(parsed, _text(form, "external_id"), _text(form, "measured_at"),
+                                            _text(form, "source"), upload.filename)
+    elif content_type == "application/json":
+        try:
+            raw = await request.json()
+        except json.JSONDecodeError as exc:
+            raise InputError(("body",), f"invalid JSON: {exc}") from None
+        try:
+            measurement = MeasurementIn.model_validate(raw)
+        except ValidationError as err:
+            raise _form_error(err) from None
+    else:
+        raise InputError(("header", "Content-Type"), "send application/json or multipart/form-data with a 'file'")
+
+    def work() -> JSONResponse:
+        shaft = service.get_shaft(session, principal.lab_id, shaft_id)
+
+        def run() -> tuple[int, Any]:
+            m, created = service.add_measurement(session, principal.lab_id, shaft, measurement, parsed=parsed)
+            return (201 if created else 200), _json(service.measurement_out(m))
+
+        fingerprint = service.request_fingerprint("POST", request.url.path, measurement.model_dump(mode="json"))
+        return _idempotent(session, principal, idempotency_key, fingerprint, run)
+
+    return await run_in_threadpool(work)
+
+
+def _text(form: Any, name: str) -> str | None:
+    value = form.get(name)
+    return value if isinstance(value, str) and value else None

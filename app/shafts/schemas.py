@@ -1,0 +1,203 @@
+"""Request and response bodies of the shaft library (docs/architecture.md, "Service contract").
+
+Shaft metadata is in fitters' units: inches, grams, degrees of torque (twist under
+1 ft-lbf); balance point from the tip.  EI points are mm from the tip and N m^2.
+Unknown fields are rejected, so a misspelt ``lenght_in`` is a 422, not silently dropped.
+"""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from typing import Annotated, Literal
+
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    StringConstraints,
+    field_validator,
+    model_validator,
+)
+
+
+def _as_utc(value: datetime) -> datetime:
+    # SQLite returns naive datetimes for timezone-aware columns; everything is stored in UTC.
+    return value.replace(tzinfo=UTC) if value.tzinfo is None else value.astimezone(UTC)
+
+
+UtcDatetime = Annotated[datetime, AfterValidator(_as_utc)]
+
+Tag = Annotated[str, StringConstraints(strip_whitespace=True, min_length=1, max_length=64)]
+MAX_TAGS = 32
+EXPORT_FORMAT = "shaftlab.library.v1"
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", ser_json_inf_nan="null")
+
+
+class PointIn(_Strict):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    position_mm: float = Field(description="Distance from the tip (mm)")
+    ei_nm2: float = Field(description="Bending stiffness EI (N m^2)")
+
+
+class MeasuredFrequency(_Strict):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    cantilever_mm: float = Field(gt=0, le=2000, description="Clamp distance from the tip (mm)")
+    cpm: float = Field(gt=0, le=2000, description="Measured frequency (cycles per minute)")
+
+
+class MeasurementIn(_Strict):
+    points: list[PointIn] = Field(min_length=1, description="EI points, tip to butt")
+    external_id: str | None = Field(default=None, min_length=1, max_length=120,
+                                    description="The machine's id for this measurement; unique per shaft")
+    measured_at: UtcDatetime | None = None
+    source: str | None = Field(default=None, max_length=200, description="Machine or file the points came from")
+    measured_frequencies: list[MeasuredFrequency] | None = Field(default=None, max_length=32)
+
+
+class MeasurementOut(BaseModel):
+    id: int
+    shaft_id: int
+    external_id: str | None
+    measured_at: UtcDatetime | None
+    source: str
+    points: list[PointIn]
+    point_count: int
+    measured_frequencies: list[MeasuredFrequency] | None
+    created_at: UtcDatetime
+
+
+class MeasurementSummary(BaseModel):
+    id: int
+    shaft_id: int
+    external_id: str | None
+    measured_at: UtcDatetime | None
+    source: str
+    point_count: int
+    created_at: UtcDatetime
+
+
+class ShaftFields(_Strict):
+    """Shaft metadata shared by create, import and export."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    name: str = Field(min_length=1, max_length=200)
+    manufacturer: str = Field(default="", max_length=120)
+    model: str = Field(default="", max_length=120)
+    flex: str = Field(default="", max_length=32, description="Flex label as the maker prints it (R, S, X ...)")
+    length_in: float = Field(gt=0, le=60, description="Shaft length (in)")
+    mass_g: float = Field(gt=0, le=500, description="Shaft mass (g)")
+    balance_point_in: float | None = Field(default=None, gt=0, description="Balance point from the tip (in)")
+    tip_diameter_in: float | None = Field(default=None, gt=0, le=1.0)
+    butt_diameter_in: float | None = Field(default=None, gt=0, le=1.5)
+    torque_deg: float | None = Field(default=None, gt=0, le=20, description="Twist under 1 ft-lbf (deg)")
+    notes: str = Field(default="", max_length=10_000)
+    tags: list[Tag] = Field(default_factory=list, max_length=MAX_TAGS)
+
+    @field_validator("name", "manufacturer", "model", "flex")
+    @classmethod
+    def _strip(cls, value: str) -> str:
+        return value.strip()
+
+    @field_validator("tags")
+    @classmethod
+    def _unique_tags(cls, tags: list[str]) -> list[str]:
+        return sorted(set(tags))
+
+    @model_validator(mode="after")
+    def _balance_point_on_shaft(self) -> ShaftFields:
+        if self.balance_point_in is not None and self.balance_point_in >= self.length_in:
+            raise ValueError(f"balance_point_in ({self.balance_point_in:g} in) must lie on the shaft "
+                             f"(< length_in = {self.length_in:g} in)")
+        return self
+
+
+class ShaftCreate(ShaftFields):
+    measurement: MeasurementIn | None = None
+
+
+class ShaftUpdate(_Strict):
+    """Fields to change; omitted fields keep their value, nullable ones may be set to null."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    name: str | None = Field(default=None, min_length=1, max_length=200)
+    manufacturer: str | None = Field(default=None, max_length=120)
+    model: str | None = Field(default=None, max_length=120)
+    flex: str | None = Field(default=None, max_length=32)
+    length_in: float | None = Field(default=None, gt=0, le=60)
+    mass_g: float | None = Field(default=None, gt=0, le=500)
+    balance_point_in: float | None = Field(default=None, gt=0)
+    tip_diameter_in: float | None = Field(default=None, gt=0, le=1.0)
+    butt_diameter_in: float | None = Field(default=None, gt=0, le=1.5)
+    torque_deg: float | None = Field(default=None, gt=0, le=20)
+    notes: str | None = Field(default=None, max_length=10_000)
+    tags: list[Tag] | None = Field(default=None, max_length=MAX_TAGS)
+
+    @model_validator(mode="after")
+    def _required_stay_set(self) -> ShaftUpdate:
+        for name in ("name", "manufacturer", "model", "flex", "length_in", "mass_g", "notes", "tags"):
+            if name in self.model_fields_set and getattr(self, name) is None:
+                raise ValueError(f"{name} cannot be null")
+        return self
+
+
+class ShaftOut(BaseModel):
+    id: int
+    name: str
+    manufacturer: str
+    model: str
+    flex: str
+    length_in: float
+    mass_g: float
+    balance_point_in: float | None
+    tip_diameter_in: float | None
+    butt_diameter_in: float | None
+    torque_deg: float | None
+    notes: str
+    tags: list[str]
+    created_at: UtcDatetime
+    updated_at: UtcDatetime
+    latest_measurement_id: int | None
+    measurement_count: int
+
+
+class ShaftPage(BaseModel):
+    items: list[ShaftOut]
+    total: int
+    page: int
+    page_size: int
+
+
+class ShaftImport(ShaftFields):
+    """A shaft in a bulk import or a JSON export: metadata plus its measurement history, oldest first."""
+
+    measurements: list[MeasurementIn] = Field(default_factory=list)
+
+
+class BulkImport(_Strict):
+    shafts: list[ShaftImport] = Field(min_length=1)
+    # Present in a JSON export, so the export can be posted back unchanged.
+    format: Literal["shaftlab.library.v1"] | None = None
+    exported_at: UtcDatetime | None = None
+
+
+class BulkResult(BaseModel):
+    created: int
+    items: list[ShaftOut]
+
+
+class LibraryExport(BaseModel):
+    format: Literal["shaftlab.library.v1"] = EXPORT_FORMAT
+    exported_at: UtcDatetime
+    shafts: list[ShaftImport]
+
+
+SORT_FIELDS = ("name", "manufacturer", "flex", "created_at", "updated_at", "length_in", "mass_g")
+SortKey = Literal[tuple(f"{sign}{f}" for f in SORT_FIELDS for sign in ("", "-"))]  # type: ignore[valid-type]

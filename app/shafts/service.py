@@ -1,0 +1,508 @@
+"""The shaft library's operations.  Every function takes a ``Session`` and the caller's
+``lab_id`` and touches only that lab's rows; none commits (the route commits once, so a
+request is one transaction).
+
+Physical meaning of an EI profile (EI > 0, positions strictly increasing and on the
+shaft, at least 3 points, a reproducible balance point) is checked by
+:func:`app.physics.profile.profile_from_points`, never re-implemented here.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+from collections.abc import Sequence
+from datetime import UTC, datetime
+from typing import Any
+
+from sqlalchemy import Select, func, or_, select
+from sqlalchemy.dialects.postgresql import insert as pg_insert
+from sqlalchemy.dialects.sqlite import insert as sqlite_insert
+from sqlalchemy.orm import Session
+
+from app.physics.profile import EIProfile, ProfileError, profile_from_points
+from app.physics.units import MM_PER_IN, g_to_kg
+from app.shafts.csv import ParsedCsv, locate_profile_error, write_ei_csv
+from app.shafts.errors import ConflictError, InputError, NotFoundError
+from app.shafts.models import IdempotencyKey, MeasurementSet, Shaft, ShaftTag
+from app.shafts.schemas import (
+    EXPORT_FORMAT,
+    BulkImport,
+    LibraryExport,
+    MeasurementIn,
+    MeasurementOut,
+    MeasurementSummary,
+    ShaftFields,
+    ShaftImport,
+    ShaftOut,
+    ShaftUpdate,
+)
+
+# ProfileError fields that are shaft metadata -> the API field (fitters' units) they come from.
+_SHAFT_FIELD_OF_PROFILE = {"length_mm": "length_in", "mass_kg": "mass_g", "balance_point_mm": "balance_point_in"}
+
+
+def insert_unless_exists(session: Session, model: type, values: dict[str, Any], unique: Sequence[str]) -> int | None:
+    """``INSERT .. ON CONFLICT (unique) DO NOTHING RETURNING id``: the new id, or None if a row exists.
+
+    Concurrency-safe on both databases without savepoints (which pysqlite mishandles):
+    PostgreSQL makes a concurrent inserter of the same key wait for the first transaction and
+    then do nothing; SQLite serialises writers, so the second sees the committed row.
+    """
+    insert = pg_insert if session.get_bind().dialect.name == "postgresql" else sqlite_insert
+    stmt = insert(model).values(**values).on_conflict_do_nothing(index_elements=list(unique))
+    return session.execute(stmt.returning(model.id)).scalar_one_or_none()
+
+
+# --- physics bridge --------------------------------------------------------------------------
+
+
+def build_profile(length_in: float, mass_g: float, balance_point_in: float | None,
+                  position_mm: Sequence[float], ei_nm2: Sequence[float]) -> EIProfile:
+    """An :class:`EIProfile` from shaft metadata in fitters' units and EI points.
+
+    Parameters
+    ----------
+    length_in, mass_g : float
+        Shaft length (in) and mass (g).
+    balance_point_in : float or None
+        Balance point from the tip (in); None gives a uniform mass per length.
+    position_mm, ei_nm2 : sequence of float
+        Measurement positions from the tip (mm) and EI (N m^2).
+
+    Raises
+    ------
+    ProfileError
+        From :func:`profile_from_points`, naming the field and the 1-based point.
+    """
+    return profile_from_points(
+        list(position_mm), list(ei_nm2),
+        length_mm=length_in * MM_PER_IN,
+        mass_kg=g_to_kg(mass_g),
+        balance_point_mm=None if balance_point_in is None else balance_point_in * MM_PER_IN,
+    )
+
+
+def profile_of(shaft: Shaft, measurement: MeasurementSet) -> EIProfile:
+    """The EI profile of ``shaft`` as measured in ``measurement``."""
+    return build_profile(shaft.length_in, shaft.mass_g, shaft.balance_point_in,
+                         measurement.position_mm, measurement.ei_nm2)
+
+
+def _json_profile_error(err: ProfileError, points_loc: tuple) -> InputError:
+    if err.field in _SHAFT_FIELD_OF_PROFILE:
+        return InputError(("body", _SHAFT_FIELD_OF_PROFILE[err.field]), err.reason)
+    if err.row is not None:
+        return InputError((*points_loc, err.row - 1, err.field), err.reason)
+    return InputError(points_loc, err.reason)
+
+
+def _check_points(meta: Shaft | ShaftFields, position_mm: list[float], ei_nm2: list[float], *,
+                  points_loc: tuple, parsed: ParsedCsv | None) -> None:
+    try:
+        build_profile(meta.length_in, meta.mass_g, meta.balance_point_in, position_mm, ei_nm2)
+    except ProfileError as err:
+        if parsed is not None and err.field not in _SHAFT_FIELD_OF_PROFILE:
+            raise locate_profile_error(parsed, err) from None
+        raise _json_profile_error(err, points_loc) from None
+
+
+# --- reading ---------------------------------------------------------------------------------
+
+
+def _measurement_stats(session: Session, shaft_ids: Sequence[int]) -> dict[int, tuple[int, int]]:
+    """``{shaft_id: (measurement_count, latest_measurement_id)}``; latest = last uploaded."""
+    if not shaft_ids:
+        return {}
+    rows = session.execute(
+        select(MeasurementSet.shaft_id, func.count(), func.max(MeasurementSet.id))
+        .where(MeasurementSet.shaft_id.in_(shaft_ids))
+        .group_by(MeasurementSet.shaft_id)
+    ).all()
+    return {shaft_id: (count, latest) for shaft_id, count, latest in rows}
+
+
+def _out(shaft: Shaft, stats: tuple[int, int] | None) -> ShaftOut:
+    count, latest = stats or (0, None)
+    return ShaftOut(
+        id=shaft.id, name=shaft.name, manufacturer=shaft.manufacturer, model=shaft.model, flex=shaft.flex,
+        length_in=shaft.length_in, mass_g=shaft.mass_g, balance_point_in=shaft.balance_point_in,
+        tip_diameter_in=shaft.tip_diameter_in, butt_diameter_in=shaft.butt_diameter_in,
+        torque_deg=shaft.torque_deg, notes=shaft.notes, tags=shaft.tags,
+        created_at=shaft.created_at, updated_at=shaft.updated_at,
+        latest_measurement_id=latest, measurement_count=count,
+    )
+
+
+def shaft_out(session: Session, shaft: Shaft) -> ShaftOut:
+    """The API view of one shaft, with its measurement count and latest measurement id."""
+    return _out(shaft, _measurement_stats(session, [shaft.id]).get(shaft.id))
+
+
+def get_shaft(session: Session, lab_id: int, shaft_id: int) -> Shaft:
+    """The lab's shaft ``shaft_id``; :class:`NotFoundError` for a missing or another lab's shaft."""
+    shaft = session.scalar(select(Shaft).where(Shaft.id == shaft_id, Shaft.lab_id == lab_id))
+    if shaft is None:
+        raise NotFoundError("shaft", shaft_id)
+    return shaft
+
+
+def _filtered(lab_id: int, q: str | None, manufacturer: str | None, flex: str | None,
+              tag: str | None) -> Select:
+    stmt = select(Shaft).where(Shaft.lab_id == lab_id)
+    if q:
+        pattern = f"%{_escape_like(q.strip().lower())}%"
+        stmt = stmt.where(or_(func.lower(Shaft.name).like(pattern, escape="\\"),
+                              func.lower(Shaft.manufacturer).like(pattern, escape="\\")))
+    if manufacturer:
+        stmt = stmt.where(func.lower(Shaft.manufacturer) == manufacturer.strip().lower())
+    if flex:
+        stmt = stmt.where(func.lower(Shaft.flex) == flex.strip().lower())
+    if tag:
+        stmt = stmt.where(Shaft.id.in_(
+            select(ShaftTag.shaft_id).where(ShaftTag.lab_id == lab_id, ShaftTag.tag == tag.strip())))
+    return stmt
+
+
+def _escape_like(text: str) -> str:
+    return text.replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_")
+
+
+def list_shafts(session: Session, lab_id: int, *, q: str | None = None, manufacturer: str | None = None,
+                flex: str | None = None, tag: str | None = None, sort: str = "name", page: int = 1,
+                page_size: int = 50) -> tuple[list[ShaftOut], int]:
+    """One page of the lab's shafts, filtered and sorted, and the total number that match.
+
+    ``q`` matches a case-insensitive substring of the name or the manufacturer;
+    ``manufacturer`` and ``flex`` match whole values case-insensitively; ``tag`` exactly.
+    ``sort`` is a field name, ``-`` in front for descending; ties go by id.
+    """
+    stmt = _filtered(lab_id, q, manufacturer, flex, tag)
+    total = session.scalar(select(func.count()).select_from(stmt.subquery())) or 0
+    column = getattr(Shaft, sort.lstrip("-"))
+    order = (column.desc(), Shaft.id.desc()) if sort.startswith("-") else (column.asc(), Shaft.id.asc())
+    shafts = session.scalars(stmt.order_by(*order).offset((page - 1) * page_size).limit(page_size)).all()
+    stats = _measurement_stats(session, [s.id for s in shafts])
+    return [_out(s, stats.get(s.id)) for s in shafts], total
+
+
+def list_measurements(session: Session, lab_id: int, shaft_id: int) -> list[MeasurementSummary]:
+    """The shaft's measurement sets, oldest first, without their points."""
+    get_shaft(session, lab_id, shaft_id)
+    rows = session.scalars(select(MeasurementSet).where(MeasurementSet.shaft_id == shaft_id,
+                                                        MeasurementSet.lab_id == lab_id)
+                           .order_by(MeasurementSet.id)).all()
+    return [MeasurementSummary(id=m.id, shaft_id=m.shaft_id, external_id=m.external_id,
+                               measured_at=m.measured_at, source=m.source, point_count=m.point_count,
+                               created_at=m.created_at) for m in rows]
+
+
+def measurement_out(m: MeasurementSet) -> MeasurementOut:
+    return MeasurementOut(
+        id=m.id, shaft_id=m.shaft_id, external_id=m.external_id, measured_at=m.measured_at, source=m.source,
+        points=[{"position_mm": p, "ei_nm2": e} for p, e in zip(m.position_mm, m.ei_nm2, strict=True)],
+        point_count=m.point_count, measured_frequencies=m.measured_frequencies, created_at=m.created_at,
+    )
+
+
+def get_measurement(session: Session, lab_id: int, shaft_id: int, measurement_id: int) -> MeasurementSet:
+    m = session.scalar(select(MeasurementSet).where(
+        MeasurementSet.id == measurement_id, MeasurementSet.shaft_id == shaft_id, MeasurementSet.lab_id == lab_id))
+    if m is None:
+        raise NotFoundError("measurement set", measurement_id)
+    return m
+
+
+def latest_measurement(session: Session, lab_id: int, shaft_id: int) -> MeasurementSet | None:
+    return session.scalar(select(MeasurementSet).where(MeasurementSet.shaft_id == shaft_id,
+                                                       MeasurementSet.lab_id == lab_id)
+                          .order_by(MeasurementSet.id.desc()).limit(1))
+
+
+# --- writing ---------------------------------------------------------------------------------
+
+
+def _set_tags(session: Session, shaft: Shaft, tags: list[str]) -> None:
+    shaft.tag_rows = [ShaftTag(tag=t, lab_id=shaft.lab_id) for t in sorted(set(tags))]
+
+
+def _content_hash(position_mm: list[float], ei_nm2: list[float], frequencies: list[dict] | None) -> str:
+    doc = {"position_mm": position_mm, "ei_nm2": ei_nm2, "measured_frequencies": frequencies}
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+
+
+def add_measurement(session: Session, lab_id: int, shaft: Shaft, data: MeasurementIn, *,
+                    parsed: ParsedCsv | None = None,
+                    points_loc: tuple = ("body", "points")) -> tuple[MeasurementSet, bool]:
+    """Store a new immutable measurement set on ``shaft``.
+
+    Parameters
+    ----------
+    data : MeasurementIn
+        The points (mm from the tip, N m^2) and their provenance.
+    parsed : ParsedCsv or None
+        The CSV the points came from, so errors name its row and column.
+    points_loc : tuple
+        Where the points are in a JSON request, for error locations.
+
+    Returns
+    -------
+    (MeasurementSet, created)
+        ``created`` is False when ``data.external_id`` was already stored on this shaft with
+        the same points: the retry gets the original set, never a duplicate.
+
+    Raises
+    ------
+    InputError
+        Points without physical meaning for this shaft (from the physics validation).
+    ConflictError
+        ``external_id`` already used on this shaft for different points.
+    """
+    position_mm = [p.position_mm for p in data.points]
+    ei_nm2 = [p.ei_nm2 for p in data.points]
+    _check_points(shaft, position_mm, ei_nm2, points_loc=points_loc, parsed=parsed)
+    freqs = [f.model_dump() for f in data.measured_frequencies] if data.measured_frequencies else None
+    digest = _content_hash(position_mm, ei_nm2, freqs)
+    if data.external_id is not None:
+        existing = _by_external_id(session, shaft.id, data.external_id)
+        if existing is not None:
+            return _replay_external(existing, digest), False
+    values = {"lab_id": lab_id, "shaft_id": shaft.id, "external_id": data.external_id,
+              "measured_at": data.measured_at, "source": data.source or "", "position_mm": position_mm,
+              "ei_nm2": ei_nm2, "point_count": len(position_mm), "measured_frequencies": freqs,
+              "content_hash": digest, "created_at": datetime.now(UTC)}
+    if data.external_id is None:
+        m = MeasurementSet(**values)
+        session.add(m)
+        session.flush()
+        return m, True
+    # The unique (shaft_id, external_id) constraint, not the lookup above, is what stops a
+    # concurrent retry from storing a duplicate.
+    new_id = insert_unless_exists(session, MeasurementSet, values, ("shaft_id", "external_id"))
+    if new_id is None:
+        return _replay_external(_by_external_id(session, shaft.id, data.external_id), digest), False
+    return session.get(MeasurementSet, new_id), True
+
+
+def _by_external_id(session: Session, shaft_id: int, external_id: str) -> MeasurementSet | None:
+    return session.scalar(select(MeasurementSet).where(MeasurementSet.shaft_id == shaft_id,
+                                                       MeasurementSet.external_id == external_id))
+
+
+def _replay_external(existing: MeasurementSet, digest: str) -> MeasurementSet:
+    if existing.content_hash != digest:
+        raise ConflictError(("body", "external_id"),
+                            f"external_id {existing.external_id!r} is already measurement set {existing.id} "
+                            "of this shaft, with different points; measurement sets are immutable")
+    return existing
+
+
+def _new_shaft(session: Session, lab_id: int, data: ShaftFields) -> Shaft:
+    values = data.model_dump(exclude={"tags", "measurement", "measurements"})
+    shaft = Shaft(lab_id=lab_id, **values)
+    session.add(shaft)
+    _set_tags(session, shaft, data.tags)
+    session.flush()
+    return shaft
+
+
+def create_shaft(session: Session, lab_id: int, data: ShaftFields, measurement: MeasurementIn | None = None, *,
+                 parsed: ParsedCsv | None = None, loc: tuple = ("body",)) -> Shaft:
+    """A new shaft, with its first measurement set when given.
+
+    The points are validated against the new shaft's length and mass before anything is
+    written, so a bad measurement leaves no shaft behind.
+    """
+    if measurement is not None:
+        _check_points(data, [p.position_mm for p in measurement.points], [p.ei_nm2 for p in measurement.points],
+                      points_loc=(*loc, "measurement", "points"), parsed=parsed)
+    shaft = _new_shaft(session, lab_id, data)
+    if measurement is not None:
+        add_measurement(session, lab_id, shaft, measurement, parsed=parsed,
+                        points_loc=(*loc, "measurement", "points"))
+    return shaft
+
+
+def update_shaft(session: Session, lab_id: int, shaft_id: int, data: ShaftUpdate) -> Shaft:
+    """Change the given fields.  A new length, mass or balance point must still fit every stored
+    measurement set (they are immutable, so the shaft must stay consistent with them)."""
+    shaft = get_shaft(session, lab_id, shaft_id)
+    changes = data.model_dump(exclude_unset=True)
+    tags = changes.pop("tags", None)
+    for name, value in changes.items():
+        setattr(shaft, name, value)
+    if shaft.balance_point_in is not None and shaft.balance_point_in >= shaft.length_in:
+        raise InputError(("body", "balance_point_in"),
+                         f"balance point {shaft.balance_point_in:g} in must be < length_in {shaft.length_in:g} in")
+    if {"length_in", "mass_g", "balance_point_in"} & changes.keys():
+        for m in session.scalars(select(MeasurementSet).where(MeasurementSet.shaft_id == shaft.id)):
+            try:
+                profile_of(shaft, m)
+            except ProfileError as err:
+                field = _SHAFT_FIELD_OF_PROFILE.get(err.field, "length_in")
+                raise InputError(("body", field), f"does not fit measurement set {m.id}: {err}") from None
+    if tags is not None:
+        _set_tags(session, shaft, tags)
+    shaft.updated_at = datetime.now(UTC)
+    session.flush()
+    return shaft
+
+
+def delete_shaft(session: Session, lab_id: int, shaft_id: int) -> None:
+    """Delete the shaft with its tags, measurement sets and analyses."""
+    shaft = get_shaft(session, lab_id, shaft_id)
+    # Measurement sets and analyses go by ON DELETE CASCADE (SQLite enforces it: foreign_keys=ON).
+    session.delete(shaft)
+    session.flush()
+
+
+def bulk_import(session: Session, lab_id: int, body: BulkImport, *, max_shafts: int) -> list[Shaft]:
+    """Create every shaft of ``body`` (with its measurement history) or none.
+
+    Raises
+    ------
+    InputError
+        Located at ``("body", "shafts", index, ...)`` for the first bad item.
+    """
+    if len(body.shafts) > max_shafts:
+        raise InputError(("body", "shafts"), f"{len(body.shafts)} shafts; at most {max_shafts} per request "
+                         "(max_bulk_shafts)")
+    for i, item in enumerate(body.shafts):
+        for j, m in enumerate(item.measurements):
+            _check_points(item, [p.position_mm for p in m.points], [p.ei_nm2 for p in m.points],
+                          points_loc=("body", "shafts", i, "measurements", j, "points"), parsed=None)
+    shafts = []
+    for i, item in enumerate(body.shafts):
+        shaft = _new_shaft(session, lab_id, item)
+        for j, m in enumerate(item.measurements):
+            try:
+                add_measurement(session, lab_id, shaft, m,
+                                points_loc=("body", "shafts", i, "measurements", j, "points"))
+            except ConflictError as err:
+                raise InputError(("body", "shafts", i, "measurements", j, "external_id"), err.msg) from None
+        shafts.append(shaft)
+    return shafts
+
+
+# --- export ----------------------------------------------------------------------------------
+
+
+def _as_import(shaft: Shaft, measurements: list[MeasurementSet]) -> ShaftImport:
+    return ShaftImport(
+        name=shaft.name, manufacturer=shaft.manufacturer, model=shaft.model, flex=shaft.flex,
+        length_in=shaft.length_in, mass_g=shaft.mass_g, balance_point_in=shaft.balance_point_in,
+        tip_diameter_in=shaft.tip_diameter_in, butt_diameter_in=shaft.butt_diameter_in,
+        torque_deg=shaft.torque_deg, notes=shaft.notes, tags=shaft.tags,
+        measurements=[MeasurementIn(
+            points=[{"position_mm": p, "ei_nm2": e} for p, e in zip(m.position_mm, m.ei_nm2, strict=True)],
+            external_id=m.external_id, measured_at=m.measured_at, source=m.source or None,
+            measured_frequencies=m.measured_frequencies) for m in measurements],
+    )
+
+
+def export_json(session: Session, lab_id: int, shaft_id: int | None = None) -> LibraryExport:
+    """The lab's library (or one shaft) with full measurement history, in the bulk-import format."""
+    stmt = select(Shaft).where(Shaft.lab_id == lab_id).order_by(Shaft.id)
+    if shaft_id is not None:
+        get_shaft(session, lab_id, shaft_id)
+        stmt = stmt.where(Shaft.id == shaft_id)
+    shafts = session.scalars(stmt).all()
+    by_shaft: dict[int, list[MeasurementSet]] = {s.id: [] for s in shafts}
+    if shafts:
+        for m in session.scalars(select(MeasurementSet).where(MeasurementSet.lab_id == lab_id,
+                                                              MeasurementSet.shaft_id.in_(by_shaft))
+                                 .order_by(MeasurementSet.id)):
+            by_shaft[m.shaft_id].append(m)
+    return LibraryExport(format=EXPORT_FORMAT, exported_at=datetime.now(UTC),
+                         shafts=[_as_import(s, by_shaft[s.id]) for s in shafts])
+
+
+LIBRARY_CSV_COLUMNS = ("id", "name", "manufacturer", "model", "flex", "length_in", "mass_g", "balance_point_in",
+                       "tip_diameter_in", "butt_diameter_in", "torque_deg", "tags", "notes",
+                       "measurement_count", "latest_measurement_id", "created_at", "updated_at")
+
+
+def export_library_csv(session: Session, lab_id: int) -> str:
+    """One row per shaft of the lab: metadata (fitters' units), tags joined by ``|``."""
+    shafts = session.scalars(select(Shaft).where(Shaft.lab_id == lab_id).order_by(Shaft.id)).all()
+    stats = _measurement_stats(session, [s.id for s in shafts])
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(LIBRARY_CSV_COLUMNS)
+    for s in shafts:
+        row = _out(s, stats.get(s.id)).model_dump()
+        row["tags"] = "|".join(row["tags"])
+        writer.writerow(["" if row[c] is None else row[c] for c in LIBRARY_CSV_COLUMNS])
+    return out.getvalue()
+
+
+def export_shaft_csv(session: Session, lab_id: int, shaft_id: int) -> str:
+    """The shaft's latest EI profile as ``position_mm,ei_nm2``, the format the upload reads back."""
+    get_shaft(session, lab_id, shaft_id)
+    m = latest_measurement(session, lab_id, shaft_id)
+    if m is None:
+        raise NotFoundError("measurement set of shaft", shaft_id)
+    return write_ei_csv(m.position_mm, m.ei_nm2)
+
+
+# --- idempotency -----------------------------------------------------------------------------
+
+
+def request_fingerprint(method: str, path: str, payload: Any) -> str:
+    """sha256 of a request's method, path and canonical JSON payload (bytes are hashed first)."""
+    def default(obj: Any) -> Any:
+        if isinstance(obj, bytes):
+            return hashlib.sha256(obj).hexdigest()
+        if isinstance(obj, datetime):
+            return obj.isoformat()
+        raise TypeError(type(obj).__name__)
+
+    doc = json.dumps([method.upper(), path, payload], sort_keys=True, default=default)
+    return hashlib.sha256(doc.encode()).hexdigest()
+
+
+def claim_idempotency_key(session: Session, lab_id: int, key: str,
+                          fingerprint: str) -> IdempotencyKey | tuple[int, Any]:
+    """Claim ``key`` for this request, or return the stored ``(status, body)`` of its first use.
+
+    Returns
+    -------
+    IdempotencyKey or (int, object)
+        A new row to complete with :func:`complete_idempotency_key` before commit; or the
+        original response when the key was used before with the same request.
+
+    Raises
+    ------
+    InputError
+        The key was used before with a different request (loc ``("header", "Idempotency-Key")``).
+    """
+    if not 1 <= len(key) <= 255:
+        raise InputError(("header", "Idempotency-Key"), "must be 1 to 255 characters")
+    stored = _stored_key(session, lab_id, key)
+    if stored is None:
+        # A concurrent first use holds this unique key until it commits; then we read it back.
+        new_id = insert_unless_exists(
+            session, IdempotencyKey,
+            {"lab_id": lab_id, "key": key, "request_hash": fingerprint, "created_at": datetime.now(UTC)},
+            ("lab_id", "key"))
+        if new_id is not None:
+            return session.get(IdempotencyKey, new_id)
+        stored = _stored_key(session, lab_id, key)
+    if stored.request_hash != fingerprint:
+        raise InputError(("header", "Idempotency-Key"),
+                         "this key was already used for a different request; use a new key")
+    return stored.status_code, stored.response_body
+
+
+def _stored_key(session: Session, lab_id: int, key: str) -> IdempotencyKey | None:
+    return session.scalar(select(IdempotencyKey).where(IdempotencyKey.lab_id == lab_id,
+                                                       IdempotencyKey.key == key))
+
+
+def complete_idempotency_key(session: Session, row: IdempotencyKey, status_code: int, body: Any) -> None:
+    """Record the response of the request that claimed ``row`` (same transaction as its work)."""
+    row.status_code = status_code
+    row.response_body = body
+    session.flush()

@@ -1,0 +1,77 @@
+// Reading an EI-profile CSV in the page, for the preview chart before saving.
+//
+// The same forms as the server accepts (app/shafts/csv.py): "," or ";" (with ";" a decimal
+// comma), UTF-8 BOM, blank lines, case-insensitive headers position_mm | position_in |
+// position_m and ei_nm2 | ei_lbf_in2, other columns ignored.  The server stays the judge:
+// whatever this finds is shown as a preview warning, and Save sends the file unchanged.
+
+import { MM_PER_IN, NM2_PER_LBF_IN2 } from "./units.js";
+
+const POSITION_COLUMNS = { position_mm: (v) => v, position_in: (v) => v * MM_PER_IN, position_m: (v) => v * 1e3 };
+const EI_COLUMNS = { ei_nm2: (v) => v, ei_lbf_in2: (v) => v * NM2_PER_LBF_IN2 };
+const NUMBER = /^[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?$/;
+const DECIMAL_COMMA = /^[+-]?\d+,\d+(?:[eE][+-]?\d+)?$/;
+
+/**
+ * Parse CSV text into points in the API's units.
+ *
+ * @param {string} text  The file's text.
+ * @returns {{positionMm: number[], eiNm2: number[], rows: object[], problems: object[], columns: object}}
+ *   rows: one per data row {row, cells, positionMm, eiNm2}; problems: {row, column, message}
+ *   with row 1-based over data rows (header = row 0), as the API reports them.
+ */
+export function parseEiCsv(text) {
+  const lines = text.replace(/^\uFEFF/, "").split(/\r\n|\n|\r/);
+  const problems = [];
+  const rows = [];
+  let headerIndex = lines.findIndex((line) => line.trim() !== "");
+  if (headerIndex < 0) {
+    return { positionMm: [], eiNm2: [], rows, problems: [{ row: null, column: null, message: "the file is empty" }], columns: {} };
+  }
+  const headerLine = lines[headerIndex];
+  const sep = headerLine.includes(";") ? ";" : ",";
+  const header = headerLine.split(sep).map((cell) => cell.trim());
+  const lower = header.map((name) => name.toLowerCase());
+  const posIdx = lower.findIndex((name) => name in POSITION_COLUMNS);
+  const eiIdx = lower.findIndex((name) => name in EI_COLUMNS);
+  if (posIdx < 0) problems.push({ row: 0, column: null, message: "no position column (position_mm, position_in or position_m) in the header" });
+  if (eiIdx < 0) problems.push({ row: 0, column: null, message: "no EI column (ei_nm2 or ei_lbf_in2) in the header" });
+  const columns = { position: header[posIdx], ei: header[eiIdx], header };
+  if (posIdx < 0 || eiIdx < 0) return { positionMm: [], eiNm2: [], rows, problems, columns };
+
+  const positionMm = [];
+  const eiNm2 = [];
+  let row = 0;
+  for (const line of lines.slice(headerIndex + 1)) {
+    if (line.trim() === "") continue;
+    row += 1;
+    const cells = line.split(sep).map((cell) => cell.trim());
+    const entry = { row, cells, positionMm: null, eiNm2: null };
+    rows.push(entry);
+    if (cells.length !== header.length) {
+      problems.push({ row, column: null, message: `has ${cells.length} cells, the header has ${header.length}` });
+      continue;
+    }
+    const pos = readNumber(cells[posIdx], sep);
+    const ei = readNumber(cells[eiIdx], sep);
+    if (pos === null) problems.push({ row, column: header[posIdx], message: `"${cells[posIdx]}" is not a number` });
+    if (ei === null) problems.push({ row, column: header[eiIdx], message: `"${cells[eiIdx]}" is not a number` });
+    if (pos === null || ei === null) continue;
+    entry.positionMm = POSITION_COLUMNS[lower[posIdx]](pos);
+    entry.eiNm2 = EI_COLUMNS[lower[eiIdx]](ei);
+    if (entry.eiNm2 <= 0) problems.push({ row, column: header[eiIdx], message: "EI must be greater than 0" });
+    if (positionMm.length && entry.positionMm <= positionMm[positionMm.length - 1]) {
+      problems.push({ row, column: header[posIdx], message: "positions must increase from tip to butt" });
+    }
+    positionMm.push(entry.positionMm);
+    eiNm2.push(entry.eiNm2);
+  }
+  if (!row) problems.push({ row: null, column: null, message: "the file has a header but no data rows" });
+  return { positionMm, eiNm2, rows, problems, columns };
+}
+
+function readNumber(cell, sep) {
+  if (NUMBER.test(cell)) return Number(cell);
+  if (sep === ";" && DECIMAL_COMMA.test(cell)) return Number(cell.replace(",", "."));
+  return null;
+}

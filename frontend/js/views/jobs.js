@@ -1,0 +1,206 @@
+// Jobs: start a job, watch every job's progress live, cancel one.  The list polls while any job
+// is unfinished (one request per interval, whatever the number of jobs); a job's own page
+// follows its Server-Sent Events stream.
+
+import { jobs as jobsApi, newIdempotencyKey, shafts as shaftsApi } from "../api.js";
+import { emptyState, errorPanel, formatDate, h, hashQuery, replaceChildren } from "../dom.js";
+import { toSI, unit } from "../units.js";
+
+export const FINAL_STATES = new Set(["succeeded", "failed", "cancelled"]);
+const POLL_MS = 1000;
+
+export function progressBar(job) {
+  const total = job.progress_total || 0;
+  const pct = total ? Math.round((100 * job.progress_done) / total) : job.state === "succeeded" ? 100 : 0;
+  const cls = job.state === "succeeded" ? "progress done" : ["failed", "cancelled"].includes(job.state) ? "progress failed" : "progress";
+  return h("div", { class: "progress-cell" },
+    h("div", { class: cls, role: "progressbar", "aria-valuemin": 0, "aria-valuemax": 100, "aria-valuenow": pct,
+      "aria-label": `Job ${job.id} progress` }, h("span", { style: `width:${pct}%` })),
+    h("span", { class: "muted progress-text" }, `${pct} % (${job.progress_done}/${total})`));
+}
+
+export function stateBadge(state) {
+  return h("span", { class: `state-badge ${state}` }, state);
+}
+
+function parseList(text, quantity) {
+  const values = text.split(/[,\s;]+/).map((t) => t.trim()).filter(Boolean);
+  const out = [];
+  for (const v of values) {
+    const n = Number(v);
+    if (!Number.isFinite(n)) throw new Error(`"${v}" is not a number`);
+    out.push(quantity ? toSI(quantity, n) : n);
+  }
+  return out;
+}
+
+// Forms for the job kinds of app/jobs/kinds.py the fitter starts by hand.
+const KIND_FORMS = {
+  sweep: {
+    label: "What-if sweep over one shaft (trims, tip mass, clamp length)",
+    fields: () => [
+      { name: "shaft_id", label: "Shaft", type: "shaft" },
+      { name: "tip_trim_mm", label: `Tip trims (${unit("length")}, list)`, placeholder: "0, 0.5, 1", quantity: "length" },
+      { name: "butt_trim_mm", label: `Butt trims (${unit("length")}, list)`, placeholder: "", quantity: "length" },
+      { name: "tip_mass_g", label: "Tip masses (g, list)", placeholder: "190, 200, 210" },
+      { name: "cantilever_mm", label: `Clamp lengths from tip (${unit("length")}, list)`, placeholder: "", quantity: "length" },
+    ],
+    params(values) {
+      const params = { shaft_id: Number(values.shaft_id) };
+      // Trims and clamp lengths are typed in the screen's length unit and sent in mm.
+      for (const name of ["tip_trim_mm", "butt_trim_mm", "cantilever_mm"]) {
+        if (values[name].trim()) params[name] = parseList(values[name], "length").map((m) => m * 1e3);
+      }
+      if (values.tip_mass_g.trim()) params.tip_mass_g = parseList(values.tip_mass_g);
+      // About ten chunks, so the progress bar moves and a cancel lands between chunks.
+      const n = ["tip_trim_mm", "butt_trim_mm", "cantilever_mm", "tip_mass_g"]
+        .reduce((acc, name) => acc * (params[name]?.length ?? 1), 1);
+      params.points_per_chunk = Math.max(1, Math.ceil(n / 10));
+      return params;
+    },
+  },
+  reanalysis: {
+    label: "Re-analyse the whole library",
+    fields: () => [],
+    params: () => ({}),
+  },
+  probe: {
+    label: "Queue check (holds a worker briefly per chunk)",
+    fields: () => [
+      { name: "chunks", label: "Chunks", placeholder: "5", value: "5" },
+      { name: "chunk_ms", label: "Milliseconds per chunk", placeholder: "200", value: "200" },
+    ],
+    params: (values) => ({ chunks: Number(values.chunks), chunk_ms: Number(values.chunk_ms) }),
+  },
+};
+
+async function shaftSelect(id) {
+  const select = h("select", { id, name: "shaft_id" }, h("option", { value: "" }, "Loading shafts…"));
+  try {
+    const page = await shaftsApi.list({ page_size: 200, sort: "name" });
+    replaceChildren(select, page.items.length
+      ? page.items.map((s) => h("option", { value: s.id }, `${s.name}${s.flex ? ` (${s.flex})` : ""}`))
+      : h("option", { value: "" }, "No shafts in the library"));
+    const wanted = hashQuery().shaft;
+    if (wanted) select.value = wanted;
+  } catch (err) {
+    replaceChildren(select, h("option", { value: "" }, `Could not load shafts: ${err.message}`));
+  }
+  return select;
+}
+
+function newJobForm(onStarted) {
+  const kindSelect = h("select", { id: "job-kind" },
+    Object.entries(KIND_FORMS).map(([k, f]) => h("option", { value: k }, f.label)));
+  const fieldsHolder = h("div", { class: "form-grid", id: "job-fields" });
+  const message = h("div", { "aria-live": "polite" });
+  const submit = h("button", { type: "submit", class: "primary", id: "job-start" }, "Start job");
+  const inputs = {};
+  async function drawFields() {
+    const spec = KIND_FORMS[kindSelect.value];
+    const elements = [];
+    for (const field of spec.fields()) {
+      const input = field.type === "shaft"
+        ? await shaftSelect(`job-${field.name}`)
+        : h("input", { id: `job-${field.name}`, placeholder: field.placeholder, value: field.value ?? "" });
+      inputs[field.name] = input;
+      elements.push(h("label", { class: "field" }, field.label, input));
+    }
+    replaceChildren(fieldsHolder, elements.length ? elements : h("p", { class: "muted" }, "No settings needed."));
+  }
+  kindSelect.addEventListener("change", drawFields);
+  drawFields();
+  let key = newIdempotencyKey();
+  const form = h("form", { class: "panel", id: "job-form", novalidate: true },
+    h("h2", {}, "Start a job"),
+    h("label", { class: "field" }, "Kind", kindSelect),
+    fieldsHolder, message, h("div", { class: "actions" }, submit));
+  form.addEventListener("submit", async (event) => {
+    event.preventDefault();
+    replaceChildren(message);
+    const spec = KIND_FORMS[kindSelect.value];
+    let params;
+    try {
+      const values = Object.fromEntries(Object.entries(inputs).map(([k, el]) => [k, el.value]));
+      params = spec.params(values);
+    } catch (err) {
+      replaceChildren(message, errorPanel({ message: `Check the settings: ${err.message}` }));
+      return;
+    }
+    submit.disabled = true;
+    try {
+      const job = await jobsApi.create(kindSelect.value, params, key);
+      key = newIdempotencyKey();
+      replaceChildren(message, h("p", { class: "notice" }, `Job ${job.id} started.`));
+      onStarted(job);
+    } catch (err) {
+      replaceChildren(message, errorPanel(err));
+    } finally {
+      submit.disabled = false;
+    }
+  });
+  return form;
+}
+
+function cancelButton(job, after) {
+  if (FINAL_STATES.has(job.state)) return null;
+  const b = h("button", { type: "button", class: "danger", dataset: { cancel: job.id }, disabled: job.cancel_requested },
+    job.cancel_requested ? "Cancelling…" : "Cancel");
+  b.addEventListener("click", async () => {
+    b.disabled = true;
+    b.textContent = "Cancelling…";
+    try {
+      await jobsApi.cancel(job.id);
+    } catch (err) {
+      b.replaceWith(errorPanel(err));
+    }
+    after();
+  });
+  return b;
+}
+
+export function render(container) {
+  let timer = null;
+  let stopped = false;
+  const listHolder = h("div", { id: "jobs-list" }, h("p", { class: "muted" }, "Loading jobs…"));
+  replaceChildren(container,
+    h("h1", {}, "Jobs"),
+    h("p", { class: "muted" }, "Long work runs on the job worker: you can close this page and come back later."),
+    newJobForm(() => refresh()),
+    h("div", { class: "panel" }, h("h2", {}, "Recent jobs"), listHolder));
+
+  async function refresh() {
+    clearTimeout(timer);
+    if (stopped) return;
+    let page;
+    try {
+      page = await jobsApi.list({ page_size: 50 });
+    } catch (err) {
+      replaceChildren(listHolder, errorPanel(err));
+      timer = setTimeout(refresh, POLL_MS * 5);
+      return;
+    }
+    if (stopped) return;
+    const items = page.items ?? [];
+    if (!items.length) {
+      replaceChildren(listHolder, emptyState("No jobs yet", "Start one above: its progress shows here."));
+      return;
+    }
+    replaceChildren(listHolder, h("div", { class: "table-wrap" }, h("table", { class: "data", id: "jobs-table" },
+      h("thead", {}, h("tr", {}, ["Job", "Kind", "State", "Progress", "Message", "Started", ""].map((t) => h("th", { scope: "col" }, t)))),
+      h("tbody", {}, items.map((job) => h("tr", { dataset: { jobId: job.id, state: job.state } },
+        h("td", {}, h("a", { href: `#/jobs/${job.id}` }, `#${job.id}`)),
+        h("td", {}, job.kind),
+        h("td", {}, stateBadge(job.state)),
+        h("td", {}, progressBar(job)),
+        h("td", {}, job.error ? h("span", { class: "field-error" }, job.error) : job.message || "—"),
+        h("td", {}, formatDate(job.started_at ?? job.created_at)),
+        h("td", {}, cancelButton(job, refresh))))))));
+    if (items.some((j) => !FINAL_STATES.has(j.state))) timer = setTimeout(refresh, POLL_MS);
+  }
+  refresh();
+  return () => {
+    stopped = true;
+    clearTimeout(timer);
+  };
+}

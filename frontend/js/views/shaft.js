@@ -1,0 +1,293 @@
+// One shaft: its EI curve (measured points, the model's piecewise profile, the measurement
+// history), the predicted zonal frequencies against the measured ones (thesis Figures 7 and 9),
+// and the buckling and static kickpoint tests with their kickpoints marked.
+
+import { shafts as shaftsApi } from "../api.js";
+import { modelProfile, PALETTE, plot } from "../charts.js";
+import { emptyState, errorPanel, formatDate, h, loading, replaceChildren } from "../dom.js";
+import { axisTitle, CPM_PER_HZ, fmt, fromApi, show, unit } from "../units.js";
+
+const ANALYSIS_POLL_MS = 1000;
+const ANALYSIS_POLL_LIMIT = 120;
+
+/** Analysis payloads may come wrapped ({result: LabSuiteResult.to_dict()}) or bare. */
+export function suiteOf(analysis) {
+  if (!analysis) return null;
+  return analysis.result ?? analysis.lab_suite ?? analysis;
+}
+
+export function lengthMmOf(shaft) {
+  return fromApi.in(shaft.length_in) * 1e3;
+}
+
+/** The measurement sets, newest first, whatever the list is wrapped in. */
+export function measurementList(response) {
+  const items = Array.isArray(response) ? response : response?.items ?? [];
+  return [...items].sort((a, b) => String(b.created_at).localeCompare(String(a.created_at)) || b.id - a.id);
+}
+
+// The list holds summaries; the points of the newest few sets are fetched one by one.
+const HISTORY_LIMIT = 6;
+
+export async function loadHistory(shaftId, summaries) {
+  const recent = summaries.slice(0, HISTORY_LIMIT);
+  return Promise.all(recent.map((m) => (m.points ? m : shaftsApi.measurement(shaftId, m.id))));
+}
+
+function pointsOf(measurement) {
+  const points = measurement?.points ?? [];
+  return { positionMm: points.map((p) => p.position_mm), eiNm2: points.map((p) => p.ei_nm2) };
+}
+
+function stat(label, value, id) {
+  return h("div", { class: "stat", id }, h("div", { class: "label" }, label), h("div", { class: "value" }, value));
+}
+
+/** % error of a prediction against a measurement, or null when not measured. */
+export function percentError(predicted, measured) {
+  if (predicted === null || predicted === undefined || !measured) return null;
+  return (100 * (predicted - measured)) / measured;
+}
+
+function fmtPercent(p) {
+  return p === null || p === undefined ? "—" : `${p >= 0 ? "+" : ""}${p.toFixed(1)} %`;
+}
+
+/** Zone rows: clamp position, rigid and spring predictions, measured, errors (cpm). */
+export function frequencyRows(suite, measured) {
+  const spring = new Map((suite.zonal_spring ?? []).map((z) => [Math.round(z.cantilever_mm), z.cpm]));
+  const meas = new Map((measured ?? []).map((m) => [Math.round(m.cantilever_mm), m.cpm]));
+  return (suite.zonal ?? []).map((z) => {
+    const key = Math.round(z.cantilever_mm);
+    const springCpm = spring.get(key) ?? null;
+    const measuredCpm = meas.get(key) ?? null;
+    return {
+      cantileverMm: z.cantilever_mm,
+      rigidCpm: z.cpm,
+      springCpm,
+      measuredCpm,
+      rigidError: percentError(z.cpm, measuredCpm),
+      springError: percentError(springCpm, measuredCpm),
+    };
+  });
+}
+
+function frequencyTable(rows) {
+  const f = (cpm) => (cpm === null ? "—" : fmt("frequency", cpm / CPM_PER_HZ, { withUnit: false }));
+  return h("table", { class: "data", id: "frequency-table" },
+    h("thead", {}, h("tr", {},
+      h("th", { scope: "col" }, `Zone: clamp from tip (${unit("position")})`),
+      h("th", { scope: "col", class: "num" }, `Rigid clamp (${unit("frequency")})`),
+      h("th", { scope: "col", class: "num" }, `Spring clamp (${unit("frequency")})`),
+      h("th", { scope: "col", class: "num" }, `Measured (${unit("frequency")})`),
+      h("th", { scope: "col", class: "num" }, "Error, rigid"),
+      h("th", { scope: "col", class: "num" }, "Error, spring"))),
+    h("tbody", {}, rows.map((r) => h("tr", { dataset: { cantileverMm: r.cantileverMm } },
+      h("td", {}, fmt("position", r.cantileverMm / 1e3, { withUnit: false })),
+      h("td", { class: "num" }, f(r.rigidCpm)),
+      h("td", { class: "num" }, f(r.springCpm)),
+      h("td", { class: "num" }, f(r.measuredCpm)),
+      h("td", { class: "num" }, fmtPercent(r.rigidError)),
+      h("td", { class: "num" }, fmtPercent(r.springError))))));
+}
+
+async function drawFrequencyChart(rows) {
+  const zones = rows.map((r) => `${fmt("position", r.cantileverMm / 1e3, { digits: 0 })}`);
+  const y = (key) => rows.map((r) => (r[key] === null ? null : show("frequency", r[key] / CPM_PER_HZ)));
+  const traces = [{ type: "bar", name: "Predicted, rigid clamp", x: zones, y: y("rigidCpm"), marker: { color: PALETTE[0] } }];
+  if (rows.some((r) => r.springCpm !== null)) {
+    traces.push({ type: "bar", name: "Predicted, spring clamp", x: zones, y: y("springCpm"), marker: { color: PALETTE[1] } });
+  }
+  if (rows.some((r) => r.measuredCpm !== null)) {
+    traces.push({ type: "bar", name: "Measured", x: zones, y: y("measuredCpm"), marker: { color: PALETTE[2] } });
+  }
+  // As in thesis Figure 9: the error of the best prediction written above each zone.
+  const annotations = rows.map((r, i) => {
+    const err = r.springError ?? r.rigidError;
+    if (err === null) return null;
+    const top = Math.max(...["rigidCpm", "springCpm", "measuredCpm"].map((k) => r[k] ?? 0));
+    return { x: zones[i], y: show("frequency", top / CPM_PER_HZ), yshift: 14, showarrow: false,
+      text: `${r.springError !== null ? "spring" : "rigid"} ${fmtPercent(err)}` };
+  }).filter(Boolean);
+  await plot("frequency-chart", traces, {
+    barmode: "group",
+    xaxis: { title: { text: axisTitle("Zone: cantilever length from tip", "position") }, type: "category" },
+    yaxis: { title: { text: axisTitle("Frequency", "frequency") } },
+    annotations,
+  });
+}
+
+function interpolate(xs, ys, x) {
+  for (let i = 1; i < xs.length; i += 1) {
+    if (xs[i] >= x) {
+      const f = (x - xs[i - 1]) / (xs[i] - xs[i - 1] || 1);
+      return ys[i - 1] + f * (ys[i] - ys[i - 1]);
+    }
+  }
+  return ys[ys.length - 1];
+}
+
+async function drawBuckling(buckling) {
+  const xs = buckling.mode_shape?.x_m ?? [];
+  const w = buckling.mode_shape?.w ?? [];
+  const peak = Math.max(...w.map(Math.abs)) || 1;
+  const norm = w.map((v) => v / peak);
+  const kx = buckling.max_deflection_from_tip_m;
+  await plot("buckling-chart", [
+    { x: show("position", xs), y: norm, mode: "lines", name: "Buckling mode shape", line: { color: PALETTE[0] } },
+    { x: [show("position", kx)], y: [interpolate(xs, norm, kx)], mode: "markers+text", name: "Kickpoint",
+      text: [`kickpoint ${fmt("position", kx)}`], textposition: "top center",
+      marker: { size: 12, color: PALETTE[3], symbol: "diamond" } },
+  ], {
+    xaxis: { title: { text: axisTitle("Distance from tip", "position") } },
+    yaxis: { title: { text: "Deflection (normalised, max = 1)" } },
+  });
+}
+
+async function drawStatic(stat) {
+  const xs = stat.shape?.x_m ?? [];
+  const w = stat.shape?.w_m ?? [];
+  const kx = stat.max_deflection_from_tip_m;
+  const chord = xs.length ? [interpolate(xs, w, xs[0]), interpolate(xs, w, xs[xs.length - 1])] : [];
+  await plot("static-chart", [
+    { x: show("position", xs), y: show("deflection", w), mode: "lines", name: "Deflected shape", line: { color: PALETTE[0] } },
+    { x: show("position", [xs[0], xs[xs.length - 1]]), y: show("deflection", chord), mode: "lines", name: "Chord",
+      line: { color: "#9aa7ba", dash: "dash" } },
+    { x: [show("position", kx)], y: [show("deflection", interpolate(xs, w, kx))], mode: "markers+text", name: "Kickpoint",
+      text: [`kickpoint ${fmt("position", kx)}`], textposition: "top center",
+      marker: { size: 12, color: PALETTE[3], symbol: "diamond" } },
+  ], {
+    xaxis: { title: { text: axisTitle("Distance from tip", "position") } },
+    yaxis: { title: { text: axisTitle("Deflection", "deflection") } },
+  });
+}
+
+async function drawEi(shaft, measurements) {
+  const lengthMm = lengthMmOf(shaft);
+  const traces = [];
+  const [latest, ...older] = measurements;
+  older.slice(0, PALETTE.length - 2).forEach((m, i) => {
+    const p = pointsOf(m);
+    if (!p.positionMm.length) return;
+    traces.push({
+      x: show("position", p.positionMm.map((x) => x / 1e3)), y: show("ei", p.eiNm2), mode: "lines+markers",
+      name: `Earlier: ${formatDate(m.measured_at ?? m.created_at)}`, line: { dash: "dot", width: 1, color: PALETTE[(i + 2) % PALETTE.length] },
+      marker: { size: 5 }, opacity: 0.7,
+    });
+  });
+  const p = pointsOf(latest);
+  const model = modelProfile(p.positionMm, p.eiNm2, lengthMm, "regions");
+  traces.push({
+    x: show("position", model.xMm.map((x) => x / 1e3)), y: show("ei", model.eiNm2), mode: "lines",
+    name: "Model profile (regions, step)", line: { color: PALETTE[1], width: 2 },
+  });
+  traces.push({
+    x: show("position", p.positionMm.map((x) => x / 1e3)), y: show("ei", p.eiNm2), mode: "markers",
+    name: "Measured points (latest)", marker: { size: 9, color: PALETTE[0] },
+  });
+  await plot("shaft-ei-chart", traces, {
+    xaxis: { title: { text: axisTitle("Distance from tip", "position") }, range: [0, show("position", lengthMm / 1e3)] },
+    yaxis: { title: { text: axisTitle("EI", "ei") }, rangemode: "tozero" },
+  });
+}
+
+export function render(container, [shaftId]) {
+  let stopped = false;
+  let pollTimer = null;
+  replaceChildren(container, loading("Loading the shaft…"));
+
+  async function load() {
+    let shaft;
+    let measurements;
+    try {
+      [shaft, measurements] = await Promise.all([shaftsApi.get(shaftId), shaftsApi.measurements(shaftId)]);
+      measurements = await loadHistory(shaftId, measurementList(measurements));
+    } catch (err) {
+      replaceChildren(container, err.status === 404
+        ? emptyState("Shaft not found", "This shaft is not in your lab's library (it may have been deleted).",
+          h("a", { href: "#/library" }, "Back to the library"))
+        : errorPanel(err));
+      return;
+    }
+    if (stopped) return;
+    const analysisHolder = h("div", { id: "analysis" }, loading("Computing the lab-test predictions…"));
+    replaceChildren(container,
+      h("div", { class: "toolbar" },
+        h("h1", { class: "grow", id: "shaft-name" }, shaft.name,
+          h("span", { class: "muted" }, ` ${[shaft.manufacturer, shaft.model, shaft.flex].filter(Boolean).join(" · ")}`)),
+        h("a", { class: "button", href: `#/compare?ids=${encodeURIComponent(shaft.id)}` }, "Compare with…"),
+        h("a", { class: "button", href: `#/swing?shaft=${encodeURIComponent(shaft.id)}` }, "Swing it")),
+      h("div", { class: "stats panel" },
+        stat("Length", fmt("length", fromApi.in(shaft.length_in))),
+        stat("Mass", fmt("mass", fromApi.g(shaft.mass_g))),
+        stat("Balance point", shaft.balance_point_in ? fmt("length", fromApi.in(shaft.balance_point_in)) : "—"),
+        stat("Tip / butt", `${shaft.tip_diameter_in ? fmt("diameter", fromApi.in(shaft.tip_diameter_in), { withUnit: false }) : "—"} / ${shaft.butt_diameter_in ? fmt("diameter", fromApi.in(shaft.butt_diameter_in)) : "—"}`),
+        stat("Torque", shaft.torque_deg ? `${shaft.torque_deg} °` : "—"),
+        stat("Measurements", String(shaft.measurement_count ?? measurements.length), "measurement-count")),
+      h("div", { class: "panel" }, h("h2", {}, "EI profile"),
+        measurements.length
+          ? h("div", { id: "shaft-ei-chart", class: "chart tall", role: "img", "aria-label": "EI profile chart" })
+          : emptyState("No measurements", "This shaft has no EI measurement yet.")),
+      analysisHolder);
+    if (measurements.length) await drawEi(shaft, measurements);
+    if (measurements.length) pollAnalysis(analysisHolder, measurements[0], 0);
+    else replaceChildren(analysisHolder);
+  }
+
+  async function pollAnalysis(holder, latest, attempt) {
+    if (stopped) return;
+    let analysis = null;
+    try {
+      analysis = await shaftsApi.analysis(shaftId);
+    } catch (err) {
+      // 404/409 while the analysis job queued on upload is still running: ask again shortly.
+      if (![404, 409, 425].includes(err.status) || attempt >= ANALYSIS_POLL_LIMIT) {
+        replaceChildren(holder, errorPanel(err));
+        return;
+      }
+    }
+    const suite = suiteOf(analysis);
+    if (!suite?.zonal) {
+      if (attempt >= ANALYSIS_POLL_LIMIT) {
+        replaceChildren(holder, errorPanel({ message: "The lab-test predictions are not ready. Check the Jobs page." }));
+        return;
+      }
+      pollTimer = setTimeout(() => pollAnalysis(holder, latest, attempt + 1), ANALYSIS_POLL_MS);
+      return;
+    }
+    await renderAnalysis(holder, suite, latest);
+  }
+
+  async function renderAnalysis(holder, suite, latest) {
+    const rows = frequencyRows(suite, latest.measured_frequencies);
+    const measuredAny = rows.some((r) => r.measuredCpm !== null);
+    replaceChildren(holder,
+      h("div", { class: "panel" }, h("h2", {}, "Zonal frequencies"),
+        h("p", { class: "muted" }, measuredAny
+          ? "Predicted with a rigid and a spring clamp, against the lab's measured frequencies (thesis Figures 7 and 9)."
+          : "Predicted with a rigid clamp (and a spring clamp when configured). No measured frequencies were entered for this measurement."),
+        frequencyTable(rows),
+        h("div", { id: "frequency-chart", class: "chart", role: "img", "aria-label": "Zonal frequencies chart" })),
+      h("div", { class: "grid-2" },
+        h("div", { class: "panel" }, h("h2", {}, "Buckling test"),
+          h("div", { class: "stats" },
+            stat("Kickpoint from tip", fmt("position", suite.buckling?.max_deflection_from_tip_m), "buckling-kickpoint"),
+            stat("Critical load", fmt("force", suite.buckling?.critical_load_n))),
+          h("div", { id: "buckling-chart", class: "chart", role: "img", "aria-label": "Buckling mode shape" })),
+        h("div", { class: "panel" }, h("h2", {}, "Static kickpoint test"),
+          h("div", { class: "stats" },
+            stat("Kickpoint from tip", fmt("position", suite.static?.max_deflection_from_tip_m), "static-kickpoint"),
+            stat("Tip deflection", fmt("deflection", suite.static?.tip_deflection_m)),
+            stat("Max offset from chord", fmt("deflection", suite.static?.max_chord_offset_m))),
+          h("div", { id: "static-chart", class: "chart", role: "img", "aria-label": "Static deflected shape" }))));
+    await drawFrequencyChart(rows);
+    if (suite.buckling?.mode_shape) await drawBuckling(suite.buckling);
+    if (suite.static?.shape) await drawStatic(suite.static);
+  }
+
+  load();
+  return () => {
+    stopped = true;
+    clearTimeout(pollTimer);
+  };
+}

@@ -1,0 +1,208 @@
+// Swing: one swing (head speed and head properties) with one shaft, or two shafts in the same
+// swing.  Shows the shaft's deflection through the downswing (lead/lag and toe-down against
+// time, as a strain-gauge trace reads), the impact numbers, and the 3D ball flight with carry,
+// apex and landing angle.  Calls POST /api/v1/simulations/swing once per shaft.
+
+import { shafts as shaftsApi, simulations } from "../api.js";
+import { PALETTE, plot } from "../charts.js";
+import { errorPanel, h, hashQuery, loading, replaceChildren } from "../dom.js";
+import { axisTitle, fmt, fromApi, show, toSI, unit } from "../units.js";
+
+// Head properties offered on the form (ClubHead of app/physics/impact.py, its defaults: the
+// measured driver of physics-notes section 5).
+const HEAD_FIELDS = [
+  { name: "mass_g", label: "Head mass", unitLabel: "g", value: 204 },
+  { name: "loft_deg", label: "Loft", unitLabel: "°", value: 9.8 },
+  { name: "lie_deg", label: "Lie", unitLabel: "°", value: 58 },
+  { name: "cg_depth_mm", label: "CG depth behind face", unitLabel: "mm", value: 42 },
+  { name: "cg_behind_shaft_mm", label: "CG behind shaft axis", unitLabel: "mm", value: 35 },
+  { name: "cg_toe_of_shaft_mm", label: "CG toe-ward of shaft axis", unitLabel: "mm", value: 38 },
+];
+
+/** A series from the result in metres, whatever unit its name carries (_m, _mm, _in). */
+export function seriesM(obj, base) {
+  if (!obj) return null;
+  if (Array.isArray(obj[`${base}_m`])) return obj[`${base}_m`];
+  if (Array.isArray(obj[`${base}_mm`])) return obj[`${base}_mm`].map((v) => v / 1e3);
+  if (Array.isArray(obj[`${base}_in`])) return obj[`${base}_in`].map(fromApi.in);
+  return null;
+}
+
+function swingPart(result) {
+  return result.swing ?? result.deflection ?? result;
+}
+
+function timeS(swing) {
+  if (Array.isArray(swing.t_s)) return swing.t_s;
+  if (Array.isArray(swing.time_s)) return swing.time_s;
+  if (Array.isArray(swing.t_ms)) return swing.t_ms.map((v) => v / 1e3);
+  return null;
+}
+
+async function drawDeflection(runs) {
+  const traces = [];
+  runs.forEach((run, i) => {
+    const swing = swingPart(run.result);
+    const t = timeS(swing);
+    const leadLag = seriesM(swing, "lead_lag") ?? seriesM(swing, "lead_deflection");
+    const toeDown = seriesM(swing, "toe_down") ?? seriesM(swing, "droop");
+    if (!t) return;
+    const dash = i === 0 ? "solid" : "dash";
+    if (leadLag) traces.push({ x: show("time", t), y: show("deflection", leadLag), mode: "lines", name: `${run.shaft.name}: lead/lag`, line: { color: PALETTE[0], dash } });
+    if (toeDown) traces.push({ x: show("time", t), y: show("deflection", toeDown), mode: "lines", name: `${run.shaft.name}: toe-down`, line: { color: PALETTE[1], dash } });
+  });
+  await plot("swing-deflection-chart", traces, {
+    xaxis: { title: { text: axisTitle("Time in the downswing", "time") } },
+    yaxis: { title: { text: axisTitle("Tip deflection (lead +, toe-down +)", "deflection") }, zeroline: true },
+  });
+}
+
+async function drawTrajectory(runs) {
+  const traces = [];
+  runs.forEach((run, i) => {
+    const tr = run.result.flight?.trajectory;
+    if (!tr) return;
+    traces.push({
+      type: "scatter3d", mode: "lines", name: run.shaft.name,
+      x: show("distance", tr.downrange_yd.map(fromApi.yd)),
+      y: show("distance", tr.right_yd.map(fromApi.yd)),
+      z: show("distance", tr.height_yd.map(fromApi.yd)),
+      line: { color: PALETTE[i * 3 % PALETTE.length], width: 6 },
+    });
+  });
+  const d = unit("distance");
+  await plot("swing-trajectory-chart", traces, {
+    scene: {
+      xaxis: { title: { text: `Downrange (${d})` } },
+      yaxis: { title: { text: `Right of target (${d})` } },
+      zaxis: { title: { text: `Height (${d})` } },
+      aspectmode: "manual", aspectratio: { x: 2.5, y: 0.8, z: 0.6 },
+      camera: { eye: { x: -1.2, y: -1.9, z: 0.8 } },
+    },
+    margin: { l: 0, r: 0, t: 10, b: 10 },
+  });
+}
+
+// Rows of the numbers table: label, getter (SI or plain), quantity for units.
+const NUMBER_ROWS = [
+  { label: "Head speed at impact", get: (r) => pick(r, ["impact", "head_speed_mph"], ["swing", "head_speed_at_impact_mph"]), api: "mph", q: "speed" },
+  { label: "Ball speed", get: (r) => r.impact?.ball_speed_mph, api: "mph", q: "speed" },
+  { label: "Launch angle", get: (r) => r.impact?.launch_deg, q: "angle" },
+  { label: "Direction", get: (r) => r.impact?.direction_deg, q: "angle" },
+  { label: "Spin", get: (r) => r.impact?.spin_rpm, plain: "rpm" },
+  { label: "Spin axis", get: (r) => r.impact?.spin_axis_deg, q: "angle" },
+  { label: "Dynamic loft", get: (r) => pick(r, ["impact", "dynamic_loft_deg"], ["swing", "dynamic_loft_deg"]), q: "angle" },
+  { label: "Carry", get: (r) => r.flight?.carry_yd, api: "yd", q: "distance", id: "carry" },
+  { label: "Apex", get: (r) => r.flight?.apex_yd, api: "yd", q: "distance", id: "apex" },
+  { label: "Landing angle", get: (r) => r.flight?.land_angle_deg, q: "angle", id: "land-angle" },
+  { label: "Lateral", get: (r) => r.flight?.lateral_yd, api: "yd", q: "distance" },
+  { label: "Flight time", get: (r) => r.flight?.flight_time_s, plain: "s" },
+];
+
+function pick(obj, ...paths) {
+  for (const path of paths) {
+    let v = obj;
+    for (const key of path) v = v?.[key];
+    if (v !== undefined && v !== null) return v;
+  }
+  return null;
+}
+
+function formatValue(row, v) {
+  if (v === null || v === undefined) return "—";
+  if (row.plain) return `${Number(v).toLocaleString("en-US", { maximumFractionDigits: row.plain === "s" ? 2 : 0 })} ${row.plain}`;
+  return fmt(row.q, row.api ? fromApi[row.api](v) : v);
+}
+
+function numbersTable(runs) {
+  return h("table", { class: "data", id: "swing-numbers" },
+    h("thead", {}, h("tr", {}, h("th", { scope: "col" }, ""), runs.map((r) => h("th", { scope: "col", class: "num" }, r.shaft.name)),
+      runs.length === 2 ? h("th", { scope: "col", class: "num" }, "Difference") : null)),
+    h("tbody", {}, NUMBER_ROWS.map((row) => {
+      const values = runs.map((r) => row.get(r.result));
+      const diff = values.length === 2 && values.every((v) => v !== null && v !== undefined) ? values[1] - values[0] : null;
+      return h("tr", { id: row.id ? `swing-${row.id}` : undefined },
+        h("th", { scope: "row" }, row.label),
+        values.map((v) => h("td", { class: "num" }, formatValue(row, v))),
+        runs.length === 2 ? h("td", { class: "num" }, diff === null ? "—" : `${diff >= 0 ? "+" : ""}${formatValue(row, diff)}`) : null);
+    })));
+}
+
+async function shaftOptions(select, selected) {
+  const page = await shaftsApi.list({ page_size: 200, sort: "name" });
+  replaceChildren(select, h("option", { value: "" }, select.id === "swing-shaft-b" ? "— none —" : "Choose a shaft"),
+    page.items.map((s) => h("option", { value: s.id, selected: String(s.id) === String(selected) }, `${s.name}${s.flex ? ` (${s.flex})` : ""}`)));
+  return page.items;
+}
+
+export function render(container) {
+  const query = hashQuery();
+  const shaftA = h("select", { id: "swing-shaft-a", required: true }, h("option", { value: "" }, "Loading…"));
+  const shaftB = h("select", { id: "swing-shaft-b" }, h("option", { value: "" }, "Loading…"));
+  const speed = h("input", { id: "swing-head-speed", inputmode: "decimal", value: fmt("speed", fromApi.mph(Number(query.speed ?? 100)), { withUnit: false, digits: 1 }) });
+  const headInputs = Object.fromEntries(HEAD_FIELDS.map((f) => [f.name, h("input", { id: `swing-head-${f.name}`, inputmode: "decimal", value: f.value })]));
+  const message = h("div", { id: "swing-message", "aria-live": "polite" });
+  const results = h("div", { id: "swing-results" });
+  const run = h("button", { type: "submit", class: "primary", id: "swing-run" }, "Run the swing");
+  const form = h("form", { class: "panel", id: "swing-form", novalidate: true },
+    h("div", { class: "form-grid" },
+      h("label", { class: "field" }, "Shaft", shaftA),
+      h("label", { class: "field" }, "Compare with (same swing)", shaftB),
+      h("label", { class: "field" }, `Head speed (${unit("speed")})`, speed)),
+    h("h2", {}, "Club head"),
+    h("div", { class: "form-grid" }, HEAD_FIELDS.map((f) => h("label", { class: "field" }, `${f.label} (${f.unitLabel})`, headInputs[f.name]))),
+    message, h("div", { class: "actions" }, run));
+  replaceChildren(container, h("h1", {}, "Swing"), form, results);
+
+  let shafts = [];
+  Promise.all([shaftOptions(shaftA, query.shaft), shaftOptions(shaftB, query.compare)])
+    .then(([items]) => { shafts = items; })
+    .catch((err) => replaceChildren(message, errorPanel(err)));
+
+  function readForm() {
+    const problems = [];
+    if (!shaftA.value) problems.push("choose a shaft");
+    const speedShown = Number(speed.value.replace(",", "."));
+    if (!Number.isFinite(speedShown) || speedShown <= 0) problems.push(`head speed "${speed.value}" is not a speed`);
+    const head = {};
+    for (const f of HEAD_FIELDS) {
+      const v = Number(headInputs[f.name].value.replace(",", "."));
+      if (!Number.isFinite(v)) problems.push(`${f.label.toLowerCase()} "${headInputs[f.name].value}" is not a number`);
+      head[f.name] = v;
+    }
+    const headSpeedMph = toSI("speed", speedShown) / fromApi.mph(1);
+    return { problems, body: { head_speed_mph: headSpeedMph, head } };
+  }
+
+  form.addEventListener("submit", async (event) => {
+    event.preventDefault();
+    const { problems, body } = readForm();
+    if (problems.length) {
+      replaceChildren(message, errorPanel({ message: `Check the swing: ${problems.join("; ")}.` }));
+      return;
+    }
+    const ids = [shaftA.value, shaftB.value].filter(Boolean);
+    const chosen = ids.map((id) => shafts.find((s) => String(s.id) === String(id)) ?? { id, name: `Shaft ${id}` });
+    replaceChildren(message);
+    replaceChildren(results, loading(`Swinging ${chosen.map((s) => s.name).join(" and ")}…`));
+    run.disabled = true;
+    try {
+      const runs = await Promise.all(chosen.map(async (shaft) => ({ shaft, result: await simulations.swing({ shaft_id: Number(shaft.id), ...body }) })));
+      replaceChildren(results,
+        h("div", { class: "grid-2" },
+          h("div", { class: "panel" }, h("h2", {}, "Shaft deflection through the downswing"),
+            h("div", { id: "swing-deflection-chart", class: "chart", role: "img", "aria-label": "Lead/lag and toe-down against time" })),
+          h("div", { class: "panel" }, h("h2", {}, "Impact and flight"), h("div", { class: "table-wrap" }, numbersTable(runs)))),
+        h("div", { class: "panel" }, h("h2", {}, "Ball flight"),
+          h("div", { id: "swing-trajectory-chart", class: "chart tall", role: "img", "aria-label": "3D ball-flight trajectory" })));
+      await drawDeflection(runs);
+      await drawTrajectory(runs);
+    } catch (err) {
+      replaceChildren(results, errorPanel(err.status === 404 || err.status === 405
+        ? { message: "The swing simulator is not available on this server yet." }
+        : err));
+    } finally {
+      run.disabled = false;
+    }
+  });
+}

@@ -1,0 +1,57 @@
+"""The app shell: sign in through the page, the unit toggle, and the JS unit factors."""
+
+from __future__ import annotations
+
+import pytest
+
+from app.physics import units
+
+pytestmark = pytest.mark.browser
+
+
+def test_login_form_signs_in_and_shows_the_user(browser, live_server, shot):
+    ctx = browser.new_context(viewport={"width": 1280, "height": 800}, base_url=live_server.base_url)
+    page = ctx.new_page()
+    page.goto("/#/library")
+    page.wait_for_selector("#login-form")
+    assert "#/login" in page.url
+    page.fill("#login-username", live_server.username)
+    page.fill("#login-password", "wrong password here")
+    page.click("#login-submit")
+    page.wait_for_selector("#login-form .error-panel")
+    assert "not right" in page.inner_text("#login-form .error-panel")
+    shot(page, "login-error")
+    page.fill("#login-password", live_server.password)
+    page.click("#login-submit")
+    page.wait_for_selector("#user-name")
+    assert live_server.username in page.inner_text("#user-name")
+    assert page.url.endswith("#/library")
+    assert any(c["name"] == "shaftlab_csrf" for c in ctx.cookies())
+    ctx.close()
+
+
+def test_js_unit_factors_match_the_python_units_module(page, live_server):
+    page.goto("/#/library")
+    factors = page.evaluate("""async () => {
+        const u = await import('/js/units.js');
+        return {M_PER_IN: u.M_PER_IN, M_PER_YD: u.M_PER_YD, MPS_PER_MPH: u.MPS_PER_MPH,
+                N_PER_LBF: u.N_PER_LBF, CPM_PER_HZ: u.CPM_PER_HZ, NM2_PER_LBF_IN2: u.NM2_PER_LBF_IN2};
+    }""")
+    for name, value in factors.items():
+        assert value == pytest.approx(getattr(units, name), rel=1e-15), name
+
+
+def test_sign_out_returns_to_the_login_page(browser, live_server):
+    # Its own session: signing out revokes it, and the other tests share theirs.
+    ctx = browser.new_context(viewport={"width": 1280, "height": 800}, base_url=live_server.base_url)
+    r = ctx.request.post("/api/v1/auth/login", data={"username": live_server.username,
+                                                     "password": live_server.password})
+    assert r.ok, r.text()
+    page = ctx.new_page()
+    page.goto("/#/library")
+    page.wait_for_selector("#logout")
+    page.click("#logout")
+    page.wait_for_selector("#login-form")
+    r = page.request.get(f"{live_server.base_url}/api/v1/auth/me")
+    assert r.status == 401
+    ctx.close()

@@ -1,0 +1,69 @@
+"""Upload through the page: the sample CSV gives a chart and a frequency table; a bad CSV gives
+the API's row-level error on the row and column it names."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.browser
+
+ROOT = Path(__file__).resolve().parents[2]
+SAMPLE_CSV = ROOT / "examples" / "sample_profile.csv"
+
+
+def fill_metadata(page, name: str) -> None:
+    page.fill("#field-name", name)
+    page.fill("#field-manufacturer", "Test Works")
+    page.fill("#field-flex", "S")
+    page.fill("#field-length_in", "45")
+    page.fill("#field-mass_g", "65")
+
+
+def test_upload_sample_csv_shows_preview_then_chart_and_frequency_table(page, shot):
+    page.goto("/#/upload")
+    page.set_input_files("#upload-file", str(SAMPLE_CSV))
+    page.wait_for_function("document.querySelector('#upload-preview-chart')?.data?.length === 2")
+    n_rows = len([line for line in SAMPLE_CSV.read_text().splitlines()[1:] if line.strip()])
+    preview = page.evaluate("document.querySelector('#upload-preview-chart').data[1].x.length")
+    assert preview == n_rows
+    fill_metadata(page, "Sample upload")
+    shot(page, "upload-preview", full_page=True)
+    page.click("#upload-save")
+    page.wait_for_url("**/#/shafts/*")
+    page.wait_for_selector("#frequency-table tbody tr")
+    page.wait_for_function("document.querySelector('#shaft-ei-chart')?.data?.length >= 2")
+    traces = page.evaluate("document.querySelector('#shaft-ei-chart').data.map(t => ({name: t.name, n: t.x.length}))")
+    measured = next(t for t in traces if t["name"].startswith("Measured"))
+    model = next(t for t in traces if t["name"].startswith("Model"))
+    assert measured["n"] == n_rows
+    assert model["n"] == 2 * n_rows  # a step: two vertices per band
+    rows = page.locator("#frequency-table tbody tr")
+    assert rows.count() == 4
+    first_cpm = float(rows.nth(0).locator("td").nth(1).inner_text().replace(",", ""))
+    assert 150 < first_cpm < 400  # a driver shaft's 39 in zone sits in the low hundreds of cpm
+    page.wait_for_function("document.querySelector('#static-chart')?.data?.length === 3")
+    page.wait_for_function("document.querySelector('#buckling-chart')?.data?.length === 2")
+    assert "in" in page.inner_text("#static-kickpoint")
+    shot(page, "shaft", full_page=True)
+    assert not page.js_errors
+
+
+def test_bad_csv_shows_the_row_and_column_from_the_api(page, tmp_path, shot):
+    bad = tmp_path / "bad_profile.csv"
+    bad.write_text("position_mm,ei_nm2\n125,29.0\n175,30.1\n225,-4\n275,33.7\n")
+    page.goto("/#/upload")
+    page.set_input_files("#upload-file", str(bad))
+    page.wait_for_selector("#upload-rows-table")
+    fill_metadata(page, "Bad upload")
+    page.click("#upload-save")
+    page.wait_for_selector("#upload-server-error")
+    message = page.inner_text("#upload-server-error")
+    assert "row 3" in message.lower() and "ei_nm2" in message
+    bad_row = page.locator("#upload-rows-table tr.row-error")
+    assert bad_row.count() == 1
+    assert bad_row.get_attribute("data-row") == "3"
+    assert bad_row.locator("td.cell-error").get_attribute("data-column") == "ei_nm2"
+    assert "#/upload" in page.url
+    shot(page, "upload-bad-csv")

@@ -1,0 +1,179 @@
+"""Shared database fixtures (docs/architecture.md, "Test infrastructure").
+
+- ``pg_url``: a PostgreSQL database ``shaftlab_t_<random>`` of this pytest session, created on
+  the server at 127.0.0.1:5432 and dropped at the end, so parallel runs never collide; no
+  mock, and no skip: an unreachable server fails the tests that need it.
+- ``sqlite_url``: a SQLite file in a temporary directory.
+- Both are migrated to ``head`` with the real Alembic chain once per session.
+- ``database_url``: parametrised over both (the PostgreSQL case carries the ``pg`` marker).
+- ``app_env`` points the settings (and the cached engine) at ``database_url``; ``api_app`` and
+  ``api_client`` are the real application and a ``TestClient`` on it.
+- ``lab_key``: a fresh lab with an API key (read, write, jobs); ``make_lab_key`` makes more.
+  Tests isolate by lab, so the session databases are shared without truncation.
+- ``lab_row_counts``: rows per library table for one lab, to assert a failed request
+  changed nothing.
+- ``fresh_database``: a context-manager factory for an empty database of either kind
+  (migration tests).
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+
+import pytest
+from sqlalchemy import create_engine, text
+from sqlalchemy.engine import make_url
+
+PG_ADMIN_URL = os.environ.get("SHAFTLAB_TEST_PG_URL", "postgresql+psycopg://postgres@127.0.0.1:5432/postgres")
+LIBRARY_TABLES = ("shafts", "shaft_tags", "measurement_sets", "analyses", "idempotency_keys")
+
+
+# --- databases ---------------------------------------------------------------------------------
+
+
+def _create_pg_database() -> str:
+    name = f"shaftlab_t_{secrets.token_hex(6)}"
+    admin = create_engine(PG_ADMIN_URL, isolation_level="AUTOCOMMIT")
+    try:
+        with admin.connect() as conn:
+            conn.execute(text(f'CREATE DATABASE "{name}"'))
+    finally:
+        admin.dispose()
+    return make_url(PG_ADMIN_URL).set(database=name).render_as_string(hide_password=False)
+
+
+def _drop_pg_database(url: str) -> None:
+    name = make_url(url).database
+    admin = create_engine(PG_ADMIN_URL, isolation_level="AUTOCOMMIT")
+    try:
+        with admin.connect() as conn:
+            conn.execute(text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
+    finally:
+        admin.dispose()
+
+
+@pytest.fixture(scope="session")
+def fresh_database(tmp_path_factory) -> Callable:
+    """``with fresh_database("sqlite"|"postgresql") as url:`` an empty database, removed afterwards."""
+
+    @contextmanager
+    def make(kind: str) -> Iterator[str]:
+        if kind == "postgresql":
+            url = _create_pg_database()
+            try:
+                yield url
+            finally:
+                _drop_pg_database(url)
+        else:
+            path = tmp_path_factory.mktemp("fresh") / "fresh.db"
+            yield f"sqlite:///{path}"
+
+    return make
+
+
+def _migrated(url: str) -> str:
+    from app.core.migrate import upgrade
+
+    upgrade(url, "head")
+    return url
+
+
+@pytest.fixture(scope="session")
+def pg_url() -> Iterator[str]:
+    url = _create_pg_database()
+    try:
+        yield _migrated(url)
+    finally:
+        from app.core.db import reset_engine
+
+        reset_engine()
+        _drop_pg_database(url)
+
+
+@pytest.fixture(scope="session")
+def sqlite_url(tmp_path_factory) -> str:
+    return _migrated(f"sqlite:///{tmp_path_factory.mktemp('sqlite') / 'shaftlab.db'}")
+
+
+@pytest.fixture(params=["sqlite", pytest.param("postgresql", marks=pytest.mark.pg)])
+def database_url(request) -> str:
+    return request.getfixturevalue("pg_url" if request.param == "postgresql" else "sqlite_url")
+
+
+@pytest.fixture()
+def app_env(database_url, tmp_path, monkeypatch) -> Iterator[str]:
+    """Settings and the process's engine pointed at ``database_url`` for one test."""
+    from app.core.db import reset_engine
+
+    monkeypatch.setenv("DATABASE_URL", database_url)
+    monkeypatch.setenv("DATA_DIR", str(tmp_path))
+    monkeypatch.delenv("BROKER_URL", raising=False)
+    reset_engine()
+    yield database_url
+    reset_engine()
+
+
+@pytest.fixture()
+def api_app(app_env):
+    from app.main import create_app
+
+    return create_app()
+
+
+@pytest.fixture()
+def api_client(api_app):
+    from fastapi.testclient import TestClient
+
+    with TestClient(api_app) as client:
+        yield client
+
+
+# --- labs and keys -----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LabKey:
+    lab_id: int
+    key_id: int
+    api_key: str
+
+    @property
+    def headers(self) -> dict[str, str]:
+        return {"Authorization": f"Bearer {self.api_key}"}
+
+
+@pytest.fixture()
+def make_lab_key(app_env) -> Callable[..., LabKey]:
+    """``make_lab_key(scopes="read,write,jobs", role="fitter")``: a new lab and a key for it."""
+    from app.core.db import session_scope
+    from app.labs import service
+
+    def make(scopes: str = "read,write,jobs", role: str = "fitter") -> LabKey:
+        with session_scope() as s:
+            lab = service.create_lab(s, f"lab-{secrets.token_hex(5)}")
+            key, plaintext = service.create_api_key(s, lab.id, scopes, role, "test")
+            return LabKey(lab.id, key.id, plaintext)
+
+    return make
+
+
+@pytest.fixture()
+def lab_key(make_lab_key) -> LabKey:
+    return make_lab_key()
+
+
+@pytest.fixture()
+def lab_row_counts(app_env) -> Callable[[int], dict[str, int]]:
+    """``lab_row_counts(lab_id)``: ``{table: rows of that lab}`` for the library tables."""
+    from app.core.db import session_scope
+
+    def count(lab_id: int) -> dict[str, int]:
+        with session_scope() as s:
+            return {t: s.execute(text(f"SELECT count(*) FROM {t} WHERE lab_id = :lab"), {"lab": lab_id}).scalar_one()
+                    for t in LIBRARY_TABLES}
+
+    return count

@@ -1,0 +1,121 @@
+"""The audit trail: written in the caller's transaction, readable by the lab's admins only."""
+
+from __future__ import annotations
+
+import pytest
+from fastapi.testclient import TestClient
+from sqlalchemy import func, select
+
+from app.audit import service as audit
+from app.audit.models import AuditEvent
+from app.core.db import Base, get_engine, reset_engine, session_factory, session_scope
+from app.core.models_registry import import_all_models
+from app.core.security import Principal
+from app.labs import service
+
+
+@pytest.fixture()
+def db(tmp_path, monkeypatch):
+    monkeypatch.setenv("DATABASE_URL", f"sqlite:///{tmp_path / 'audit.db'}")
+    monkeypatch.setenv("DATA_DIR", str(tmp_path))
+    reset_engine()
+    import_all_models()
+    Base.metadata.create_all(get_engine())
+    yield
+    reset_engine()
+
+
+@pytest.fixture()
+def client(db):
+    from app.main import create_app
+
+    return TestClient(create_app())
+
+
+def lab_with_key(name: str, role: str = "admin") -> tuple[int, str]:
+    with session_scope() as s:
+        lab = s.scalar(select(service.Lab).where(service.Lab.name == name)) or service.create_lab(s, name)
+        _, key = service.create_api_key(s, lab.id, "read,write,jobs", role)
+        return lab.id, key
+
+
+def auth(key: str) -> dict[str, str]:
+    return {"Authorization": f"Bearer {key}"}
+
+
+def count_events() -> int:
+    with session_scope() as s:
+        return s.scalar(select(func.count()).select_from(AuditEvent))
+
+
+def test_record_commits_with_the_change_and_vanishes_with_a_rollback(db):
+    with session_scope() as s:
+        lab = service.create_lab(s, "lab-a")
+        boss = service.create_user(s, lab.id, "boss", "a long password", "admin")
+    principal = Principal(lab_id=lab.id, user_id=boss.id, api_key_id=None, role="admin", scopes=frozenset({"write"}))
+    s = session_factory()()
+    try:
+        service.create_user(s, lab.id, "ghost", "a long password", "fitter")
+        audit.record(s, principal, "user.create", "user", 1, {"username": "ghost"})
+        s.rollback()
+    finally:
+        s.close()
+    assert count_events() == 0
+    with session_scope() as s:
+        audit.record(s, principal, "shaft.create", "shaft", 42, {"name": "X", "bad": float("nan")})
+    with session_scope() as s:
+        event = s.scalar(select(AuditEvent))
+        assert (event.action, event.resource_type, event.resource_id) == ("shaft.create", "shaft", "42")
+        assert event.details == {"name": "X", "bad": None}
+        assert event.actor == f"user:{boss.id}" and event.actor_user_id == boss.id
+
+
+def test_system_events_need_a_lab(db):
+    with session_scope() as s:
+        lab = service.create_lab(s, "lab-a")
+        with pytest.raises(ValueError, match="lab_id"):
+            audit.record(s, None, "job.finish", "job", 1)
+        event = audit.record(s, None, "job.finish", "job", 1, lab_id=lab.id)
+        assert event.actor == "system"
+
+
+def test_admin_api_actions_are_audited_and_listed_newest_first(client):
+    _, admin = lab_with_key("lab-a")
+    created = client.post("/api/v1/lab/api-keys", json={"name": "robot", "scopes": ["read"]}, headers=auth(admin))
+    key_id = created.json()["id"]
+    client.post(f"/api/v1/lab/api-keys/{key_id}/revoke", headers=auth(admin))
+    page = client.get("/api/v1/audit", headers=auth(admin)).json()
+    assert [e["action"] for e in page["items"]] == ["api_key.revoke", "api_key.create"]
+    assert page["total"] == 2
+    first = page["items"][1]
+    assert first["resource_id"] == str(key_id) and first["actor"].startswith("key:")
+    assert created.json()["key"] not in str(page)  # never the secret
+    only = client.get("/api/v1/audit", params={"action": "api_key.create"}, headers=auth(admin)).json()
+    assert only["total"] == 1
+
+
+def test_failed_request_leaves_no_audit_row(client):
+    _, admin = lab_with_key("lab-a")
+    before = count_events()
+    r = client.post("/api/v1/lab/users", json={"username": "x", "password": "short"}, headers=auth(admin))
+    assert r.status_code == 422
+    assert count_events() == before
+
+
+def test_audit_is_admin_only_and_per_lab(client):
+    _, admin_a = lab_with_key("lab-a")
+    _, admin_b = lab_with_key("lab-b")
+    _, fitter_a = lab_with_key("lab-a", role="fitter")
+    client.post("/api/v1/lab/api-keys", json={"scopes": ["read"]}, headers=auth(admin_a))
+    assert client.get("/api/v1/audit", headers=auth(fitter_a)).status_code == 403
+    assert client.get("/api/v1/audit", headers=auth(admin_b)).json()["total"] == 0
+    assert client.get("/api/v1/audit", headers=auth(admin_a)).json()["total"] == 1
+
+
+def test_login_is_audited(client):
+    with session_scope() as s:
+        lab = service.create_lab(s, "lab-a")
+        service.create_user(s, lab.id, "boss", "a long password", "admin")
+    assert client.post("/api/v1/auth/login", json={"username": "boss", "password": "a long password"}).status_code == 200
+    events = client.get("/api/v1/audit").json()["items"]
+    assert events[0]["action"] == "auth.login" and events[0]["actor"].startswith("user:")

@@ -1,0 +1,267 @@
+"""API keys: Bearer authentication, revocation, scopes and roles, rate limits."""
+
+from __future__ import annotations
+
+import pytest
+from fastapi import FastAPI
+from fastapi import routing as fastapi_routing
+from fastapi.testclient import TestClient
+from sqlalchemy import select
+
+from app.core import security
+from app.core.db import Base, get_engine, reset_engine, session_scope
+from app.core.models_registry import import_all_models
+from app.labs import service
+from app.labs.models import ApiKey, RateCounter
+
+
+@pytest.fixture()
+def db(tmp_path, monkeypatch):
+    """A fresh SQLite database with every table, as the running service would have."""
+    url = f"sqlite:///{tmp_path / 'auth.db'}"
+    monkeypatch.setenv("DATABASE_URL", url)
+    monkeypatch.setenv("DATA_DIR", str(tmp_path))
+    reset_engine()
+    import_all_models()
+    Base.metadata.create_all(get_engine())
+    yield url
+    reset_engine()
+
+
+def make_lab_key(name: str, scopes="read,write,jobs", role="fitter") -> tuple[int, int, str]:
+    with session_scope() as s:
+        lab = s.scalar(select(service.Lab).where(service.Lab.name == name)) or service.create_lab(s, name)
+        key, plaintext = service.create_api_key(s, lab.id, scopes, role, f"{name}-{role}")
+        return lab.id, key.id, plaintext
+
+
+def iter_app_routes(app):
+    """Every route of the app, routers included (FastAPI >= 0.16x keeps included routers nested)."""
+    iter_contexts = getattr(fastapi_routing, "iter_route_contexts", None)
+    return iter_contexts(app.routes) if iter_contexts else iter(app.routes)
+
+
+def bearer(key: str) -> dict[str, str]:
+    return {"Authorization": f"Bearer {key}"}
+
+
+@pytest.fixture()
+def mini(db):
+    """An app with one route per dependency, independent of which domain routes exist yet."""
+    app = FastAPI()
+
+    @app.get("/read")
+    def read(p: security.ReadPrincipal) -> dict:
+        return {"lab_id": p.lab_id, "scopes": sorted(p.scopes), "role": p.role}
+
+    @app.post("/write")
+    def write(p: security.WritePrincipal) -> dict:
+        return {"ok": True}
+
+    @app.get("/write-get")
+    def write_get(p: security.WritePrincipal) -> dict:
+        return {"ok": True}
+
+    @app.post("/jobs")
+    def jobs(p: security.JobsPrincipal) -> dict:
+        return {"ok": True}
+
+    @app.post("/admin")
+    def admin(p: security.AdminPrincipal) -> dict:
+        return {"ok": True}
+
+    return TestClient(app)
+
+
+@pytest.fixture()
+def client(db):
+    from app.main import create_app
+
+    return TestClient(create_app())
+
+
+def test_generated_key_has_the_documented_shape_and_only_its_hash_is_stored(db):
+    _, key_id, plaintext = make_lab_key("lab-a")
+    assert security.parse_api_key(plaintext) is not None
+    mark, prefix, secret = plaintext.split("_", 2)
+    assert mark == "slk" and len(prefix) == 12 and len(secret) >= 40
+    with session_scope() as s:
+        row = s.get(ApiKey, key_id)
+        assert row.prefix == prefix
+        assert row.key_hash == security.sha256_hex(plaintext)
+        assert plaintext not in row.key_hash and secret not in (row.name, row.prefix)
+
+
+@pytest.mark.parametrize("header", [None, "Bearer", "Bearer ", "Basic abc", "Bearer slk_nothex12345_x",
+                                    "Bearer slk_0123456789ab_", "Bearer something"])
+def test_missing_or_malformed_credentials_get_401_with_bearer_challenge(mini, header):
+    headers = {} if header is None else {"Authorization": header}
+    r = mini.get("/read", headers=headers)
+    assert r.status_code == 401, r.text
+    assert r.headers["WWW-Authenticate"] == "Bearer"
+
+
+def test_wrong_secret_with_a_real_prefix_gets_401(mini):
+    _, _, plaintext = make_lab_key("lab-a")
+    r = mini.get("/read", headers=bearer(plaintext[:-2] + ("AA" if not plaintext.endswith("AA") else "BB")))
+    assert r.status_code == 401
+    assert r.json()["detail"] == "invalid API key"
+
+
+def test_valid_key_resolves_to_its_lab_and_scopes(mini):
+    lab_id, _, plaintext = make_lab_key("lab-a", scopes="read,jobs")
+    r = mini.get("/read", headers=bearer(plaintext))
+    assert r.status_code == 200
+    assert r.json() == {"lab_id": lab_id, "scopes": ["jobs", "read"], "role": "fitter"}
+
+
+def test_revoked_key_gets_401(mini):
+    lab_id, key_id, plaintext = make_lab_key("lab-a")
+    assert mini.get("/read", headers=bearer(plaintext)).status_code == 200
+    with session_scope() as s:
+        service.revoke_api_key(s, lab_id, key_id)
+    for method, path in (("get", "/read"), ("post", "/write"), ("post", "/jobs")):
+        r = getattr(mini, method)(path, headers=bearer(plaintext))
+        assert r.status_code == 401, (path, r.text)
+        assert r.json()["detail"] == "API key revoked"
+        assert r.headers["WWW-Authenticate"] == "Bearer"
+
+
+def test_revoked_key_gets_401_through_the_admin_api(client):
+    _, _, admin_key = make_lab_key("lab-a", role="admin")
+    created = client.post("/api/v1/lab/api-keys", json={"name": "robot", "scopes": ["read"]},
+                          headers=bearer(admin_key))
+    assert created.status_code == 201, created.text
+    robot = created.json()
+    assert client.get("/api/v1/auth/me", headers=bearer(robot["key"])).status_code == 200
+    r = client.post(f"/api/v1/lab/api-keys/{robot['id']}/revoke", headers=bearer(admin_key))
+    assert r.status_code == 200 and r.json()["revoked_at"] is not None
+    assert client.get("/api/v1/auth/me", headers=bearer(robot["key"])).status_code == 401
+    listed = client.get("/api/v1/lab/api-keys", headers=bearer(admin_key)).json()
+    assert {k["id"] for k in listed} >= {robot["id"]}
+    assert all("key" not in k and "key_hash" not in k for k in listed)
+
+
+def test_read_only_scope_key_gets_403_on_writes_and_jobs(mini):
+    _, _, plaintext = make_lab_key("lab-a", scopes="read")
+    assert mini.get("/read", headers=bearer(plaintext)).status_code == 200
+    for path in ("/write", "/jobs", "/admin"):
+        r = mini.post(path, headers=bearer(plaintext))
+        assert r.status_code == 403, (path, r.text)
+        assert "WWW-Authenticate" not in r.headers
+
+
+def test_readonly_role_cannot_write_even_with_write_scope(mini):
+    _, _, plaintext = make_lab_key("lab-a", scopes="read,write,jobs", role="readonly")
+    r = mini.get("/read", headers=bearer(plaintext))
+    assert r.json()["scopes"] == ["read"]
+    assert mini.post("/write", headers=bearer(plaintext)).status_code == 403
+    assert mini.post("/jobs", headers=bearer(plaintext)).status_code == 403
+
+
+def test_write_key_without_read_scope_cannot_read(mini):
+    _, _, plaintext = make_lab_key("lab-a", scopes="write")
+    assert mini.get("/read", headers=bearer(plaintext)).status_code == 403
+    assert mini.post("/write", headers=bearer(plaintext)).status_code == 200
+
+
+def test_admin_dependency_needs_admin_role(mini):
+    _, _, fitter = make_lab_key("lab-a", role="fitter")
+    _, _, admin = make_lab_key("lab-a", role="admin")
+    assert mini.post("/admin", headers=bearer(fitter)).status_code == 403
+    assert mini.post("/admin", headers=bearer(admin)).status_code == 200
+
+
+def test_every_state_changing_route_of_the_app_refuses_a_read_only_key(client):
+    """Generic over the real app: whatever write routes exist now or later, a read key gets 403."""
+    _, _, plaintext = make_lab_key("lab-a", scopes="read")
+    _, _, readonly_role = make_lab_key("lab-a", scopes="read,write,jobs", role="readonly")
+    checked = 0
+    for route in iter_app_routes(client.app):
+        methods = (getattr(route, "methods", None) or set()) & security.UNSAFE_METHODS
+        if not methods or route.path in ("/api/v1/auth/login", "/api/v1/auth/logout"):
+            continue
+        path = route.path
+        for name in getattr(route, "param_convertors", {}):
+            path = path.replace("{" + name + "}", "1")
+        for method in sorted(methods):
+            for key in (plaintext, readonly_role):
+                r = client.request(method, path, headers=bearer(key))
+                assert r.status_code == 403, (method, route.path, r.status_code, r.text)
+                checked += 1
+    assert checked >= 4  # at least the lab admin routes
+
+
+def test_write_rate_limit_gives_429_with_retry_after_and_gets_are_free(mini, monkeypatch):
+    monkeypatch.setenv("WRITE_RATE_PER_MINUTE", "3")
+    security.get_settings.cache_clear()
+    _, _, plaintext = make_lab_key("lab-a")
+    _, _, other = make_lab_key("lab-a")
+    for _ in range(5):
+        assert mini.get("/write-get", headers=bearer(plaintext)).status_code == 200
+    codes = [mini.post("/write", headers=bearer(plaintext)).status_code for _ in range(4)]
+    if codes != [200, 200, 200, 429]:
+        # A minute boundary fell inside the burst; the counter restarted, which is correct too.
+        codes = [mini.post("/write", headers=bearer(plaintext)).status_code for _ in range(4)]
+    assert codes[:3] == [200, 200, 200] and codes[3] == 429, codes
+    r = mini.post("/write", headers=bearer(plaintext))
+    assert r.status_code == 429
+    assert 1 <= int(r.headers["Retry-After"]) <= 60
+    assert "rate limit" in r.json()["detail"]
+    # The budget is per key.
+    assert mini.post("/write", headers=bearer(other)).status_code == 200
+
+
+def test_job_rate_limit_is_separate_from_writes(mini, monkeypatch):
+    monkeypatch.setenv("JOB_RATE_PER_MINUTE", "1")
+    security.get_settings.cache_clear()
+    _, _, plaintext = make_lab_key("lab-a")
+    first = [mini.post("/jobs", headers=bearer(plaintext)).status_code for _ in range(2)]
+    assert first[-1] == 429 or first == [200, 200]  # the second pair below settles a window edge
+    if first == [200, 200]:
+        first = [mini.post("/jobs", headers=bearer(plaintext)).status_code for _ in range(2)]
+    assert first[-1] == 429
+    assert mini.post("/write", headers=bearer(plaintext)).status_code == 200
+
+
+def test_rate_counter_counts_exactly_and_forgets_old_windows(db):
+    with session_scope() as s:
+        results = [security.hit_rate_counter(s, "key:7", "write", 2, now_s=6000.0) for _ in range(3)]
+        assert [ok for ok, _ in results] == [True, True, False]
+        assert results[0][1] == 60
+        ok, retry = security.hit_rate_counter(s, "key:7", "write", 2, now_s=6061.5)
+        assert ok and retry == 59
+        rows = s.scalars(select(RateCounter).where(RateCounter.principal == "key:7")).all()
+        assert [(r.window_start, r.count) for r in rows] == [(6060, 1)]
+
+
+def test_service_rejects_bad_scopes_and_roles(db):
+    with session_scope() as s:
+        lab = service.create_lab(s, "lab-a")
+        with pytest.raises(service.IdentityError) as exc:
+            service.create_api_key(s, lab.id, "read,delete")
+        assert exc.value.field == "scopes" and "delete" in exc.value.reason
+        with pytest.raises(service.IdentityError) as exc:
+            service.create_api_key(s, lab.id, "")
+        assert exc.value.field == "scopes"
+        with pytest.raises(service.IdentityError) as exc:
+            service.create_api_key(s, lab.id, "read", role="root")
+        assert exc.value.field == "role"
+
+
+def test_another_labs_key_cannot_be_revoked_or_seen(client):
+    _, _, admin_a = make_lab_key("lab-a", role="admin")
+    _, key_b, plaintext_b = make_lab_key("lab-b", role="fitter")
+    r = client.post(f"/api/v1/lab/api-keys/{key_b}/revoke", headers=bearer(admin_a))
+    assert r.status_code == 404
+    assert all(k["id"] != key_b for k in client.get("/api/v1/lab/api-keys", headers=bearer(admin_a)).json())
+    assert client.get("/api/v1/auth/me", headers=bearer(plaintext_b)).status_code == 200
+
+
+def test_key_creation_validates_input_naming_the_field(client):
+    _, _, admin = make_lab_key("lab-a", role="admin")
+    r = client.post("/api/v1/lab/api-keys", json={"scopes": ["read", "root"]}, headers=bearer(admin))
+    assert r.status_code == 422
+    assert any(d["loc"][:2] == ["body", "scopes"] for d in r.json()["detail"])
+    r = client.post("/api/v1/lab/api-keys", json={"scopes": []}, headers=bearer(admin))
+    assert r.status_code == 422

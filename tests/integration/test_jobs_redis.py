@@ -1,0 +1,131 @@
+"""Jobs in the production shape: PostgreSQL + Redis, real worker subprocesses.
+
+The shared Redis on 127.0.0.1:6379 is used with a queue name and key prefix unique to this pytest
+session; the restart scenario starts its own ``redis-server`` on port 6390 and never touches 6379.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import time
+
+import pytest
+from jobs_harness import (
+    FINAL,
+    api_for_new_lab,
+    backend_context,
+    chunk_rows,
+    scenario_cancel_queued_and_published_late,
+    scenario_cancel_running,
+    scenario_kill9_and_resume,
+    scenario_success_with_progress,
+    wait_for,
+)
+
+pytestmark = [pytest.mark.redis, pytest.mark.pg, pytest.mark.slow]
+
+PRIVATE_REDIS_PORT = 6390
+
+
+@pytest.fixture(scope="module")
+def redis_backend(pg_url, tmp_path_factory):
+    with backend_context("redis", pg_url, tmp_path_factory.mktemp("jobs-redis")) as backend:
+        yield backend
+
+
+@pytest.fixture()
+def backend(redis_backend):
+    redis_backend.apply()
+    yield redis_backend
+    redis_backend.stop_all()
+
+
+def test_job_succeeds_with_progress_visible(backend):
+    scenario_success_with_progress(backend)
+
+
+def test_kill9_worker_mid_job_then_new_worker_finishes(backend):
+    scenario_kill9_and_resume(backend)
+
+
+def test_cancel_running_job_within_5_s(backend):
+    scenario_cancel_running(backend)
+
+
+def test_cancel_queued_job_and_late_worker(backend):
+    scenario_cancel_queued_and_published_late(backend)
+
+
+class PrivateRedis:
+    """A throw-away ``redis-server`` without persistence: a restart loses every message."""
+
+    def __init__(self, port: int, workdir):
+        self.port = port
+        self.workdir = workdir
+        self.proc: subprocess.Popen | None = None
+
+    def start(self) -> None:
+        self.proc = subprocess.Popen(
+            [shutil.which("redis-server") or "redis-server", "--port", str(self.port), "--bind", "127.0.0.1",
+             "--save", "", "--appendonly", "no", "--dir", str(self.workdir)],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        wait_for(self.ping, 10, f"redis-server on {self.port}")
+
+    def ping(self) -> bool:
+        import redis
+
+        try:
+            return bool(redis.Redis(host="127.0.0.1", port=self.port, socket_connect_timeout=0.5).ping())
+        except redis.RedisError:
+            return False
+
+    def stop(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.terminate()
+            self.proc.wait(timeout=10)
+        self.proc = None
+
+
+@pytest.fixture()
+def private_redis(tmp_path):
+    server = PrivateRedis(PRIVATE_REDIS_PORT, tmp_path)
+    assert not server.ping(), f"port {PRIVATE_REDIS_PORT} is already in use"
+    server.start()
+    yield server
+    server.stop()
+
+
+def test_redis_restart_mid_job_finishes_and_api_keeps_answering(redis_backend, private_redis):
+    """Redis stops during a job (losing all its data) and comes back: the job still finishes;
+    meanwhile the API reads jobs and accepts new ones (stored queued, published later)."""
+    private = {"BROKER_URL": f"redis://127.0.0.1:{PRIVATE_REDIS_PORT}/0"}
+    redis_backend.apply(private)
+    try:
+        redis_backend.start_worker(private)
+        with api_for_new_lab() as api:
+            job = api.submit("probe", chunks=6, chunk_ms=600)
+            wait_for(lambda: api.job(job["id"])["progress_done"] >= 1, 30, "first chunk done")
+
+            private_redis.stop()
+            down_at = time.monotonic()
+            during = api.submit("probe", chunks=2, chunk_ms=0)
+            assert during["state"] == "queued"
+            listed = api.client.get("/api/v1/jobs", headers=api.headers)
+            assert listed.status_code == 200 and {j["id"] for j in listed.json()["items"]} >= {job["id"], during["id"]}
+            # The running chunk checkpoints without the broker; the job keeps answering reads.
+            wait_for(lambda: api.job(job["id"])["progress_done"] >= 2, 20, "a chunk finished while Redis is down")
+            assert api.job(during["id"])["state"] == "queued"
+            time.sleep(max(0.0, 3.0 - (time.monotonic() - down_at)))
+
+            private_redis.start()
+            final = api.wait_final(job["id"], 60, redis_backend)
+            assert final["state"] == "succeeded", f"{final}\n{redis_backend.logs()}"
+            rows = chunk_rows(job["id"])
+            assert [r["chunk_index"] for r in rows] == list(range(6))
+            assert all(r["state"] == "done" for r in rows)
+            assert final["result"]["chunk_indices"] == list(range(6))
+            later = api.wait_final(during["id"], 60, redis_backend)
+            assert later["state"] == "succeeded" and later["state"] in FINAL
+    finally:
+        redis_backend.apply()

@@ -1,0 +1,123 @@
+"""``shaftlab analyze`` (issue 2)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from app.cli import main
+from app.commands.analyze import CsvInputError, read_profile_csv
+
+ROOT = Path(__file__).resolve().parents[2]
+SAMPLE = ROOT / "examples" / "sample_profile.csv"
+SOFT = ROOT / "examples" / "sample_profile_soft.csv"
+
+
+def run(capsys, *argv):
+    code = main(["analyze", *map(str, argv)])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_json_is_exactly_one_object(capsys):
+    code, out, err = run(capsys, SAMPLE, "--json")
+    assert code == 0 and err == ""
+    d = json.loads(out)  # raises if there is anything but one JSON document
+    assert out.count("\n") == 1
+    assert [z["cantilever_mm"] for z in d["zonal"]] == [991, 787, 584, 381]
+    assert all(z["cpm"] > 0 and z["frequency_hz"] > 0 for z in d["zonal"])
+    assert d["buckling"]["critical_load_n"] > 0 and 0 < d["buckling"]["max_deflection_from_tip_m"] < 1.0541
+    assert d["static"]["tip_deflection_m"] > 0 and 0 < d["static"]["max_deflection_from_tip_m"] < 1.05
+    assert "zonal_spring" not in d
+
+
+def test_options_reach_the_model(capsys):
+    _, out, _ = run(capsys, SAMPLE, "--json")
+    base = json.loads(out)
+    _, out, _ = run(capsys, SAMPLE, "--json", "--tip-mass-g", "205", "--clamp-stiffness-nm-per-rad", "1e4",
+                    "--mapping", "linear", "--mass-g", "70", "--length-in", "45")
+    d = json.loads(out)
+    assert d["config"]["tip_mass_g"] == 205 and d["config"]["clamp_stiffness_nm_per_rad"] == 1e4
+    assert all(s["cpm"] < z["cpm"] for s, z in zip(d["zonal_spring"], d["zonal"], strict=True))
+    assert d["zonal"][0]["cpm"] < base["zonal"][0]["cpm"]  # heavier tip and shaft, softer linear mapping
+
+
+def test_soft_sample_is_softer(capsys):
+    _, out, _ = run(capsys, SAMPLE, "--json")
+    stiff = json.loads(out)
+    _, out, _ = run(capsys, SOFT, "--json")
+    soft = json.loads(out)
+    assert all(a["cpm"] < b["cpm"] for a, b in zip(soft["zonal"], stiff["zonal"], strict=True))
+    assert soft["buckling"]["critical_load_n"] < stiff["buckling"]["critical_load_n"]
+
+
+def test_table_output(capsys):
+    code, out, _ = run(capsys, SAMPLE, "--clamp-stiffness-nm-per-rad", "1e4")
+    assert code == 0
+    assert "cpm" in out and "39.0 (991)" in out and "15.0 (381)" in out
+    assert "critical load" in out and "N" in out and "mm" in out and "spring clamp" in out
+
+
+def write(tmp_path, text, name="p.csv"):
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("position_mm,ei_nm2\n125,30\n175,abc\n225,40\n", ["row 2", "column ei_nm2", "abc"]),
+        ("position_mm,ei_nm2\n125,30\nxx,35\n225,40\n", ["row 2", "column position_mm"]),
+        ("position_mm,ei_nm2\n125,30\n175,35\n225,-4\n", ["row 3", "column ei_nm2", "> 0"]),
+        ("position_mm,ei_nm2\n125,30\n175,0\n225,40\n", ["row 2", "column ei_nm2"]),
+        ("position_mm,ei_nm2\n125,30\n175,nan\n225,40\n", ["row 2", "column ei_nm2", "finite"]),
+        ("position_mm,ei_nm2\n125,30\n\n100,35\n225,40\n", ["row 3", "column position_mm", "increasing"]),
+        ("position_mm,ei_nm2\n125,30\n175,35\n2000,40\n", ["row 3", "column position_mm", "outside"]),
+        ("position_mm,ei_nm2\n125,30\n175,35\n", ["at least 3"]),
+        ("position_mm,ei_nm2\n125,30,1\n175,35\n225,40\n", ["row 1", "2 cells"]),
+        ("pos,ei\n125,30\n175,35\n225,40\n", ["row 0", "header"]),
+        ("", ["empty"]),
+    ],
+)
+def test_bad_csv_gives_one_line_naming_problem(capsys, tmp_path, text, expected):
+    code, out, err = run(capsys, write(tmp_path, text))
+    assert code != 0
+    assert out == ""
+    assert err.count("\n") == 1, err
+    for piece in expected:
+        assert piece in err, (piece, err)
+
+
+def test_bad_options(capsys):
+    code, _, err = run(capsys, SAMPLE, "--mass-g", "0")
+    assert code != 0 and "--mass-g" in err and err.count("\n") == 1
+    code, _, err = run(capsys, SAMPLE, "--tip-mass-g", "-1")
+    assert code != 0 and "--tip-mass-g" in err
+    code, _, err = run(capsys, SAMPLE, "--length-in", "30")  # shorter than the measurements
+    assert code != 0 and "row 14" in err and "position_mm" in err
+    code, _, err = run(capsys, SAMPLE, "--clamp-stiffness-nm-per-rad", "-5")
+    assert code != 0 and "--clamp-stiffness-nm-per-rad" in err
+
+
+def test_missing_file(capsys, tmp_path):
+    code, _, err = run(capsys, tmp_path / "nope.csv")
+    assert code != 0 and "cannot read" in err and err.count("\n") == 1
+
+
+def test_reader_accepts_bom_spaces_and_blank_lines(tmp_path):
+    path = tmp_path / "b.csv"
+    path.write_bytes("\ufeffposition_mm, ei_nm2\r\n125, 30\r\n\r\n175,35\r\n225,40\r\n".encode())
+    pos, ei, rows = read_profile_csv(str(path))
+    assert pos == [125, 175, 225] and ei == [30, 35, 40] and rows == [1, 3, 4]
+    with pytest.raises(CsvInputError):
+        read_profile_csv(str(tmp_path / "missing.csv"))
+
+
+def test_entry_point_runs_as_a_process():
+    proc = subprocess.run([sys.executable, "-m", "app.cli", "analyze", str(SAMPLE), "--json"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert len(json.loads(proc.stdout)["zonal"]) == 4

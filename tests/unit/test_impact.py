@@ -1,0 +1,191 @@
+"""Club-ball impulse: conservation laws, the COR, the particle closed form, signs, validation."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from app.physics import units
+from app.physics.flight import Ball, simulate_flight
+from app.physics.impact import (
+    MEASURED_DRIVER,
+    SEVEN_IRON,
+    ClubHead,
+    Delivery,
+    ImpactInputError,
+    contact_geometry,
+    dynamic_loft_for_launch,
+    particle_closed_form,
+    simulate_impact,
+)
+
+BALL = Ball()
+IB = 0.4 * BALL.mass_kg * BALL.radius_m**2
+
+
+def _momenta(head: ClubHead, delivery: Delivery, res):
+    """Linear and angular momentum (about the head's CG at contact) before and after."""
+    geo = contact_geometry(head, delivery)
+    ball_centre = geo.rho_m + BALL.radius_m * geo.normal
+    at, pa = math.radians(delivery.attack_deg), math.radians(delivery.path_deg)
+    v0 = units.mph_to_mps(delivery.club_speed_mph) * np.array(
+        [math.cos(at) * math.cos(pa), -math.cos(at) * math.sin(pa), math.sin(at)])
+    w0 = np.array(delivery.head_angular_velocity_rad_s, dtype=float)
+    ih = geo.head_inertia_kg_m2
+    p0 = head.mass_kg * v0
+    l0 = ih @ w0
+    p1 = head.mass_kg * res.head_velocity_m_s + BALL.mass_kg * res.ball_velocity_m_s
+    l1 = (ih @ res.head_angular_velocity_rad_s + np.cross(ball_centre, BALL.mass_kg * res.ball_velocity_m_s)
+          + IB * res.ball_spin_rad_s)
+    return p0, p1, l0, l1
+
+
+@pytest.mark.parametrize("delivery", [
+    Delivery(113.0, -1.3, 2.0, 12.0, face_angle_deg=3.0, impact_height_mm=6.0, impact_toe_mm=10.0),
+    Delivery(90.0, -4.3, 0.0, 25.0, impact_height_mm=-4.0, impact_toe_mm=-8.0,
+             head_angular_velocity_rad_s=(5.0, -20.0, 30.0)),
+])
+@pytest.mark.parametrize("head", [MEASURED_DRIVER, SEVEN_IRON, replace(MEASURED_DRIVER, friction=0.05)])
+def test_linear_and_angular_momentum_conserved(delivery, head):
+    res = simulate_impact(delivery, head)
+    p0, p1, l0, l1 = _momenta(head, delivery, res)
+    np.testing.assert_allclose(p1, p0, rtol=0, atol=1e-12 * np.linalg.norm(p0))
+    np.testing.assert_allclose(l1, l0, rtol=0, atol=1e-12 * max(1.0, np.linalg.norm(l0)))
+
+
+def test_friction_limit_switches_to_sliding():
+    d = Delivery(100.0, 0.0, 0.0, 40.0)
+    assert simulate_impact(d, replace(MEASURED_DRIVER, friction=0.6)).sticking
+    slid = simulate_impact(d, replace(MEASURED_DRIVER, friction=0.05))
+    assert not slid.sticking
+    jn = slid.impulse_n_s @ contact_geometry(MEASURED_DRIVER, d).normal
+    jt = np.linalg.norm(slid.impulse_n_s - jn * contact_geometry(MEASURED_DRIVER, d).normal)
+    assert jt == pytest.approx(0.05 * jn, rel=1e-9)
+
+
+@pytest.mark.parametrize("cor", [0.0, 0.5, 0.83])
+def test_energy_lost_matches_cor_without_friction(cor):
+    head = replace(MEASURED_DRIVER, cor=cor, friction=0.0)
+    d = Delivery(105.0, -2.0, 1.0, 11.0, impact_height_mm=7.0, impact_toe_mm=12.0,
+                 head_angular_velocity_rad_s=(0.0, 10.0, -15.0))
+    res = simulate_impact(d, head)
+    geo = contact_geometry(head, d)
+    n = geo.normal
+    # Normal relative velocity after is -e times before.
+    v_c_head = res.head_velocity_m_s + np.cross(res.head_angular_velocity_rad_s, geo.rho_m)
+    v_c_ball = res.ball_velocity_m_s + np.cross(res.ball_spin_rad_s, -BALL.radius_m * n)
+    assert (v_c_ball - v_c_head) @ n == pytest.approx(cor * res.normal_m_s, rel=1e-9)
+    # Energy lost = (1 - e^2) / 2 * effective normal mass * approach speed^2.
+    j_n = res.impulse_n_s @ n
+    m_eff = j_n / ((1.0 + cor) * res.normal_m_s)
+    assert res.energy_lost_j == pytest.approx(0.5 * (1 - cor**2) * m_eff * res.normal_m_s**2, rel=1e-9)
+
+
+def test_friction_only_adds_loss():
+    d = Delivery(113.0, -1.3, 0.0, 12.0, impact_height_mm=5.0)
+    frictionless = simulate_impact(d, replace(MEASURED_DRIVER, friction=0.0)).energy_lost_j
+    assert simulate_impact(d, MEASURED_DRIVER).energy_lost_j > frictionless > 0.0
+
+
+def test_particle_head_matches_closed_form():
+    # physics-notes 5: 100 mph, 10.5 deg spin loft, 200 g, e = 0.83 -> 146.4 mph, 8.59 deg, 2444 rpm.
+    particle = ClubHead(mass_kg=0.2, cg_depth_mm=0.0, cg_height_mm=0.0, cor=0.83, friction=1.0,
+                        bulge_radius_mm=None, roll_radius_mm=None)
+    res = simulate_impact(Delivery(100.0, 0.0, 0.0, 10.5), particle)
+    closed = particle_closed_form(100.0, 10.5, 0.2, 0.83)
+    assert res.ball_speed_mph == pytest.approx(closed["ball_speed_mph"], rel=1e-10)
+    assert res.launch_deg == pytest.approx(closed["launch_deg"], abs=1e-9)
+    assert res.spin_rpm == pytest.approx(closed["spin_rpm"], rel=1e-10)
+    assert closed["ball_speed_mph"] == pytest.approx(146.4, abs=0.05)
+    assert closed["launch_deg"] == pytest.approx(8.59, abs=0.005)
+    assert closed["spin_rpm"] == pytest.approx(2444.0, abs=1.0)
+
+
+def test_vertical_gear_effect_matches_notes():
+    # physics-notes 5: 2843 g cm^2, CG 35 mm deep, 100 mph, 10.5 deg: 5 mm above the CG ~1800 rpm,
+    # 5 mm below ~2850 rpm (flat face, so only the gear effect acts).
+    head = ClubHead(mass_kg=0.2, cg_depth_mm=35.0, cg_height_mm=0.0, roll_radius_mm=None,
+                    inertia_g_cm2=((2843.0, 0, 0), (0, 5679.0, 0), (0, 0, 4085.0)))
+    above = simulate_impact(Delivery(100.0, 0.0, 0.0, 10.5, impact_height_mm=5.0), head).spin_rpm
+    below = simulate_impact(Delivery(100.0, 0.0, 0.0, 10.5, impact_height_mm=-5.0), head).spin_rpm
+    assert above == pytest.approx(1800.0, rel=0.02)
+    assert below == pytest.approx(2850.0, rel=0.02)
+
+
+def test_horizontal_gear_effect_and_bulge_signs():
+    square = Delivery(110.0, 0.0, 0.0, 12.0)
+    toe = simulate_impact(replace(square, impact_toe_mm=15.0))
+    heel = simulate_impact(replace(square, impact_toe_mm=-15.0))
+    # Toe strikes hook (axis tilted left), heel strikes fade; bulge starts the toe shot right.
+    assert toe.spin_axis_deg < -2.0 < 2.0 < heel.spin_axis_deg
+    assert toe.direction_deg > 0.0 > heel.direction_deg
+    flat = replace(MEASURED_DRIVER, bulge_radius_mm=None)
+    assert simulate_impact(replace(square, impact_toe_mm=15.0), flat).direction_deg < toe.direction_deg
+
+
+def test_open_face_starts_right_and_slices():
+    res = simulate_impact(Delivery(110.0, 0.0, 0.0, 12.0, face_angle_deg=4.0))
+    assert res.direction_deg > 2.0 and res.spin_axis_deg > 5.0 and res.sidespin_rpm > 0.0
+    closed = simulate_impact(Delivery(110.0, 0.0, 0.0, 12.0, face_angle_deg=-4.0))
+    assert closed.spin_axis_deg == pytest.approx(-res.spin_axis_deg, abs=2.0)
+
+
+def test_thesis_quantities_agree_with_launch_monitor_terms():
+    res = simulate_impact(Delivery(113.0, -1.3, 0.0, 12.0, face_angle_deg=2.0))
+    th = res.thesis_quantities()
+    assert th["velocity_magnitude_mph"] == pytest.approx(res.ball_speed_mph, rel=1e-12)
+    assert th["dispersion_angle_deg"] == pytest.approx(res.direction_deg, abs=1e-9)
+    v = res.ball_velocity_m_s
+    assert th["launch_angle_deg"] == pytest.approx(math.degrees(math.atan(v[2] / v[0])), abs=1e-12)
+    assert units.rad_s_to_rpm(th["backspin_rad_s"]) == pytest.approx(res.backspin_rpm, rel=0.01)
+    json.dumps(res.to_dict(), allow_nan=False)
+
+
+def _row(club_speed, attack, launch, head, **kw):
+    d = Delivery(club_speed, attack, 0.0, 12.0, **kw)
+    loft = dynamic_loft_for_launch(launch, d, head)
+    res = simulate_impact(replace(d, dynamic_loft_deg=loft), head)
+    return loft, res, simulate_flight(res.launch()).to_dict()
+
+
+def test_driver_row_ball_speed_and_spin():
+    # Measured driver, contact 8 mm above the face centre = 5 mm above its CG (docs/notes/issue-5.md).
+    loft, res, flight = _row(113.0, -1.3, 10.9, MEASURED_DRIVER, impact_height_mm=8.0)
+    assert res.launch_deg == pytest.approx(10.9, abs=1e-4)
+    assert res.ball_speed_mph == pytest.approx(167.0, rel=0.03)
+    assert res.spin_rpm == pytest.approx(2686.0, rel=0.15)
+    assert flight["carry_yd"] == pytest.approx(275.0, rel=0.05)
+
+
+def test_seven_iron_row_ball_speed_and_spin():
+    loft, res, flight = _row(90.0, -4.3, 16.3, SEVEN_IRON)
+    assert res.ball_speed_mph == pytest.approx(120.0, rel=0.03)
+    assert res.spin_rpm == pytest.approx(7097.0, rel=0.15)
+    # Without the tuned tangential restitution the rolling model is far short: the tuning is load-bearing.
+    _, rolling, _ = _row(90.0, -4.3, 16.3, replace(SEVEN_IRON, tangential_restitution=0.0))
+    assert rolling.spin_rpm < 0.8 * 7097.0
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    (dict(cor=0.9), "cor"), (dict(mass_kg=1.0), "mass_kg"), (dict(friction=-0.1), "friction"),
+    (dict(inertia_g_cm2=((1.0, 2.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))), "inertia_g_cm2"),
+    (dict(inertia_g_cm2=((-1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))), "inertia_g_cm2"),
+    (dict(bulge_radius_mm=10.0), "bulge_radius_mm"),
+])
+def test_bad_head_names_the_field(kwargs, field):
+    with pytest.raises(ImpactInputError) as e:
+        ClubHead(**kwargs)
+    assert e.value.field == field
+
+
+def test_bad_delivery_names_the_field():
+    with pytest.raises(ImpactInputError) as e:
+        Delivery(club_speed_mph=300.0)
+    assert e.value.field == "club_speed_mph"
+    with pytest.raises(ImpactInputError) as e:
+        Delivery(club_speed_mph=100.0, impact_height_mm=float("nan"))
+    assert e.value.field == "impact_height_mm"
