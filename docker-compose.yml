@@ -2,7 +2,6 @@
 # Secrets come from the environment (or an .env file beside this one), never from this file:
 #   POSTGRES_PASSWORD=...  SECRET_KEY=...  SHAFTLAB_ADMIN_PASSWORD=...  docker compose up -d
 # The API runs the migrations at start; the worker waits for it to be healthy.
-name: shaftlab
 
 x-shaftlab-env: &shaftlab-env
   DATABASE_URL: postgresql+psycopg://shaftlab:${POSTGRES_PASSWORD:?set POSTGRES_PASSWORD}@postgres:5432/shaftlab

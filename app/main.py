@@ -27,6 +27,8 @@ ROUTER_MODULES: tuple[str, ...] = (
     "app.shafts.routes",
     "app.analyses.routes",
     "app.jobs.routes",
+    "app.optimisation.routes",
+    "app.fitting.routes",
 )
 
 FRONTEND_DIR = Path(__file__).resolve().parent.parent / "frontend"

@@ -40,7 +40,7 @@ def broker_transport_options(settings: Settings) -> dict:
             folder.mkdir(parents=True, exist_ok=True)
         return {"data_folder_in": str(folders["data"]), "data_folder_out": str(folders["data"]),
                 "control_folder": str(folders["control"]), "processed_folder": str(folders["processed"]),
-                "store_processed": False, "polling_interval": 0.1}
+                "store_processed": False, "polling_interval": 0.05}
     if url.startswith(("redis", "rediss")):
         return {"visibility_timeout": settings.broker_visibility_timeout_s,
                 # Every key this deployment (or test session) touches carries its queue name.

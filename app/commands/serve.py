@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import signal
+import sys
 from collections.abc import Callable
 
 
@@ -64,6 +66,9 @@ def run(args: argparse.Namespace) -> int:
         upgrade(settings.resolved_database_url, "head")
     _bootstrap()
     stoppers = start_companions()
+    # uvicorn re-raises SIGTERM after its graceful shutdown; with the default handler that would
+    # kill this process before the `finally` below stops the companions.
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
     try:
         print(f"ShaftLab on http://{host}:{port}  (API docs: http://{host}:{port}/docs)", flush=True)
         uvicorn.run("app.main:app", host=host, port=port, log_level="info")

@@ -43,9 +43,18 @@ _engine: Engine | None = None
 _sessionmaker: sessionmaker[Session] | None = None
 
 
+# Connections per process.  Above the 40 threads of FastAPI's threadpool plus headroom: a request
+# holds its connection until its session dependency is torn down, and that teardown itself needs
+# a pool thread, so a pool smaller than the number of requests in flight can deadlock until the
+# pool timeout (seen with 32 concurrent clients and the default 5 + 10).
+POOL_SIZE = 10
+POOL_MAX_OVERFLOW = 54
+
+
 def make_engine(url: str) -> Engine:
     if url.startswith("sqlite"):
-        engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30})
+        engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30},
+                               pool_size=POOL_SIZE, max_overflow=POOL_MAX_OVERFLOW)
 
         @event.listens_for(engine, "connect")
         def _sqlite_pragmas(dbapi_conn, _record):  # noqa: ANN001
@@ -57,7 +66,7 @@ def make_engine(url: str) -> Engine:
             cur.close()
 
         return engine
-    return create_engine(url, pool_pre_ping=True, pool_size=10, max_overflow=20)
+    return create_engine(url, pool_pre_ping=True, pool_size=POOL_SIZE, max_overflow=POOL_MAX_OVERFLOW)
 
 
 def get_engine() -> Engine:
@@ -112,7 +121,8 @@ def get_session() -> Iterator[Session]:
     try:
         yield session
     finally:
-        session.rollback()
+        # close() rolls back whatever is open, and unlike rollback() it also copes with a session
+        # left mid-commit by an error (e.g. a pool timeout), which would otherwise raise here.
         session.close()
 
 

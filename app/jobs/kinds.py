@@ -32,6 +32,7 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from app.core.settings import get_settings
+from app.physics.profile import ProfileError
 
 
 class JobParamsError(ValueError):
@@ -145,17 +146,46 @@ def _profile_of_measurement(session: Session, lab_id: int, measurement_id: int):
     return profile_of(session.get(Shaft, measurement.shaft_id), measurement)
 
 
-def _analyse(session: Session, lab_id: int, measurement_id: int) -> dict[str, Any]:
+def _suite_config(config: dict[str, Any] | None):
+    """A ``LabSuiteConfig`` from the job's optional overrides (None: the thesis defaults)."""
+    if not config:
+        return None
+    from app.physics.labtests import LabSuiteConfig
+
+    overrides = {k: v for k, v in config.items() if v is not None}
+    if "cantilever_mm" in overrides:
+        overrides["cantilever_mm"] = tuple(overrides["cantilever_mm"])
+    return LabSuiteConfig(**overrides)
+
+
+def _analyse(session: Session, lab_id: int, measurement_id: int, config: dict[str, Any] | None) -> dict[str, Any]:
     """The idempotent lab-suite analysis (issue 3); a re-run finds the stored row."""
     from app.analyses.service import analyse_measurement
 
-    analysis = analyse_measurement(session, measurement_id, None, lab_id=lab_id)
+    analysis = analyse_measurement(session, measurement_id, _suite_config(config), lab_id=lab_id)
     session.flush()
     return {"measurement_id": measurement_id, "analysis_id": analysis.id}
 
 
+class SuiteOverrides(_Params):
+    """Lab-suite settings that differ from the thesis defaults (omitted: default)."""
+
+    cantilever_mm: list[float] | None = Field(default=None, min_length=1, max_length=8)
+    tip_mass_g: float | None = Field(default=None, ge=0.0, le=1000.0)
+    clamp_stiffness_nm_per_rad: float | None = Field(default=None, ge=1.0, le=1e9)
+
+    @field_validator("cantilever_mm")
+    @classmethod
+    def _cantilevers_in_bounds(cls, values):
+        for v in values or ():
+            if not 100.0 <= v <= 1500.0:
+                raise ValueError(f"{v:g} is outside [100, 1500] mm")
+        return values
+
+
 class AnalysisParams(_Params):
     measurement_id: int = Field(ge=1, description="The measurement set to analyse")
+    config: SuiteOverrides | None = None
 
 
 def _analysis_split(session: Session, lab_id: int, params: AnalysisParams) -> list[dict[str, Any]]:
@@ -164,12 +194,24 @@ def _analysis_split(session: Session, lab_id: int, params: AnalysisParams) -> li
     return [{"measurement_ids": [params.measurement_id]}]
 
 
-def _analyses_run(ctx: ChunkContext, _params: Any, spec: dict[str, Any]) -> dict[str, Any]:
+def _analyses_run(ctx: ChunkContext, params: Any, spec: dict[str, Any]) -> dict[str, Any]:
+    config = params.config.model_dump() if params.config is not None else None
     done = []
     for measurement_id in spec["measurement_ids"]:
         ctx.check_cancelled()
-        done.append(_analyse(ctx.session, ctx.lab_id, measurement_id))
+        try:
+            done.append(_analyse(ctx.session, ctx.lab_id, measurement_id, config))
+        except ProfileError as exc:
+            if params_single(params):
+                raise
+            # One shaft the configuration does not fit must not sink a library re-analysis.
+            done.append({"measurement_id": measurement_id, "analysis_id": None,
+                         "error": {"field": exc.field, "reason": exc.reason}})
     return {"analysed": done}
+
+
+def params_single(params: Any) -> bool:
+    return isinstance(params, AnalysisParams)
 
 
 def _analyses_combine(_params: Any, results: list[dict[str, Any]]) -> dict[str, Any]:
@@ -181,6 +223,7 @@ class ReanalysisParams(_Params):
     shaft_ids: list[int] | None = Field(default=None, min_length=1, max_length=10_000,
                                         description="Shafts to re-analyse; omitted: the whole library")
     shafts_per_chunk: int = Field(default=10, ge=1, le=200)
+    config: SuiteOverrides | None = None
 
 
 def _reanalysis_split(session: Session, lab_id: int, params: ReanalysisParams) -> list[dict[str, Any]]:
@@ -279,7 +322,12 @@ def _sweep_run(ctx: ChunkContext, _params: SweepParams, spec: dict[str, Any]) ->
     points = []
     for point in spec["points"]:
         ctx.check_cancelled()
-        points.append(_sweep_point(profile, point))
+        try:
+            points.append(_sweep_point(profile, point))
+        except ProfileError as exc:
+            # A what-if the lab could not run either (e.g. trimmed shorter than the static test
+            # span): recorded with its reason, and the rest of the grid goes on.
+            points.append({**point, "error": {"field": exc.field, "reason": exc.reason}})
     return {"points": points}
 
 

@@ -56,6 +56,7 @@ MAX_CONSECUTIVE_FAILURES = 10
 
 optuna.logging.set_verbosity(optuna.logging.WARNING)
 warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
+warnings.filterwarnings("ignore", category=FutureWarning, module="optuna")
 
 
 # --- storage -------------------------------------------------------------------------------------
@@ -105,7 +106,8 @@ def get_storage() -> optuna.storages.RDBStorage:
         storage = optuna.storages.RDBStorage(
             optuna_url, engine_kwargs=engine_kwargs, heartbeat_interval=heartbeat_s,
             grace_period=max(3 * heartbeat_s, int(round(settings.job_stale_after_s))),
-            failed_trial_callback=optuna.storages.RetryFailedTrialCallback(max_retry=MAX_RETRIES_PER_TRIAL))
+            heartbeat_stale_trial_callback=optuna.storages.RetryHeartbeatStaleTrialCallback(
+                max_retry=MAX_RETRIES_PER_TRIAL))
         _storages[key] = storage
     return storage
 
@@ -124,17 +126,20 @@ def parameterisation_from_spec(spec: StudyIn):
                                         station_step_in=p.station_step_in)
 
 
-def problem_from_spec(spec: StudyIn, simulate: dz.ShotSimulator | None = None) -> dz.DesignProblem:
-    """The pure :class:`~app.physics.designs.DesignProblem` of a validated study request."""
-    from app.optimisation.shots import shot_simulator
+def problem_from_spec(spec: StudyIn, swings: tuple | None = None,
+                      simulate: dz.ShotSimulator | None = None) -> dz.DesignProblem:
+    """The pure :class:`~app.physics.designs.DesignProblem` of a validated study request.
 
+    ``swings`` are the tuned :class:`~app.physics.designs.ShotSetting` of the study (see
+    :func:`ensure_baseline`); with a custom ``simulate`` they default to the request's swing dicts.
+    """
     constraints = (dz.THESIS_CONSTRAINTS if spec.constraints is None else
                    tuple(dz.ResponseBound(c.response, c.lower, c.upper) for c in spec.constraints))
     band = spec.frequency_band
     return dz.DesignProblem(
         parameterisation=parameterisation_from_spec(spec),
-        swings=tuple(s.model_dump() for s in spec.swings),
-        simulate=simulate or shot_simulator(),
+        swings=swings if swings is not None else tuple(s.model_dump() for s in spec.swings),
+        simulate=simulate or dz.swing_shot_responses,
         objectives=tuple(dz.Objective(o.name, tuple(o.window_deg)) for o in spec.objectives),
         constraints=constraints, aggregate=spec.aggregate,
         max_stress_pa=None if spec.max_stress_mpa is None else spec.max_stress_mpa * 1e6,
@@ -146,6 +151,7 @@ def _constraints_of(trial: optuna.trial.FrozenTrial) -> list[float]:
     return list(trial.user_attrs.get("constraints", []))
 
 
+
 def sampler_for(spec: StudyIn, seed: int | None) -> optuna.samplers.BaseSampler:
     """TPE (with constraints) for one objective, NSGA-II for several, unless the study says otherwise."""
     kind = spec.sampler
@@ -154,11 +160,10 @@ def sampler_for(spec: StudyIn, seed: int | None) -> optuna.samplers.BaseSampler:
     if kind == "random":
         return optuna.samplers.RandomSampler(seed=seed)
     if kind == "nsga2":
-        return optuna.samplers.NSGAIISampler(population_size=spec.population_size, constraints_func=_constraints_of,
-                                             seed=seed)
+        return optuna.samplers.NSGAIISampler(population_size=spec.population_size, seed=seed)
     # constant_liar: trials running on other workers count as bad, so lanes do not all probe one spot.
     return optuna.samplers.TPESampler(n_startup_trials=spec.n_startup_trials, multivariate=True,
-                                      constant_liar=True, constraints_func=_constraints_of, seed=seed)
+                                      constant_liar=True, seed=seed)
 
 
 def directions_of(spec: StudyIn) -> list[str]:
@@ -246,16 +251,34 @@ def progress_message(study_id: int, n_trials: int, objective: str, direction: st
         return f"{done}/{n_trials} trials; best {objective} {best.objective_0:.4g} (trial {best.trial_number})"
 
 
-def ensure_baseline(study_id: int, problem: dz.DesignProblem) -> None:
-    """Evaluate and store the baseline design once (the first chunk to get here wins)."""
+def ensure_baseline(study_id: int, spec: StudyIn, simulate: dz.ShotSimulator | None = None) -> dz.DesignProblem:
+    """The study's problem, with its robot swings tuned and its baseline evaluated once.
+
+    The first chunk to get here tunes the robot on the baseline shaft for every swing
+    (:func:`app.physics.designs.tune_settings`), evaluates the baseline and stores both in the
+    study row (a conditional update: concurrent lanes keep the first); later chunks reuse them, so
+    every trial of a study is swung by the same robot.
+    """
     with session_scope() as s:
-        if s.scalar(select(OptimisationStudy.baseline).where(OptimisationStudy.id == study_id)) is not None:
-            return
-    ev = dz.evaluate_design({}, problem, design=problem.parameterisation.baseline())
+        stored = s.scalar(select(OptimisationStudy.baseline).where(OptimisationStudy.id == study_id))
+    if stored is not None:
+        swings = (tuple(dz.setting_from_dict(d) for d in stored["shot_settings"]) if simulate is None else None)
+        return problem_from_spec(spec, swings, simulate)
+    par = parameterisation_from_spec(spec)
+    if simulate is None:
+        settings = dz.tune_settings(par.baseline(), [sw.model_dump() for sw in spec.swings],
+                                    with_stress=spec.max_stress_mpa is not None)
+        problem = problem_from_spec(spec, tuple(settings))
+        shot_settings = [dz.setting_to_dict(st) for st in settings]
+    else:
+        problem = problem_from_spec(spec, None, simulate)
+        shot_settings = []
+    ev = dz.evaluate_design({}, problem, design=par.baseline())
     with session_scope() as s:
         s.execute(update(OptimisationStudy).where(OptimisationStudy.id == study_id,
                                                   OptimisationStudy.baseline.is_(None))
-                  .values(baseline=ev.to_dict()))
+                  .values(baseline={**ev.to_dict(), "shot_settings": shot_settings}))
+    return ensure_baseline(study_id, spec, simulate)
 
 
 # --- the job kind --------------------------------------------------------------------------------
@@ -296,6 +319,9 @@ class _ChunkRun:
                            ("constraints", ev.constraint_values), ("responses", dz._clean(ev.responses)),
                            ("per_swing", [dz._clean(r) for r in ev.per_swing])):
             trial.set_user_attr(key, value)
+        # Optuna >= 5 reads constraints set on the trial (constraints_func is deprecated).
+        for k, (name, value) in enumerate(zip(ev.constraint_names, ev.constraint_values, strict=True)):
+            trial.set_constraint(f"{k}:{name}", value)
         vals = [float(v) for v in ev.objective_values]
         if not all(math.isfinite(v) for v in vals):
             raise ValueError(f"non-finite objective values {vals}")
@@ -314,10 +340,9 @@ def run_lane_chunk(ctx, params: OptimisationParams, chunk_spec: dict[str, Any],
         raise LookupError(f"optimisation study {params.study_id} no longer exists")
     ctx.session.expunge(study_row)
     spec = StudyIn.model_validate(study_row.problem)
-    problem = problem_from_spec(spec, simulate)
-    run = _ChunkRun(study_row, spec, problem, ctx.job_id, params.lane, ctx.chunk_index)
     ctx.check_cancelled()
-    ensure_baseline(study_row.id, problem)
+    problem = ensure_baseline(study_row.id, spec, simulate)
+    run = _ChunkRun(study_row, spec, problem, ctx.job_id, params.lane, ctx.chunk_index)
     seed = None if spec.seed is None else spec.seed + 1000 * params.lane + ctx.chunk_index
     study = optuna.load_study(study_name=study_row.optuna_study_name, storage=get_storage(),
                               sampler=sampler_for(spec, seed))
@@ -343,7 +368,7 @@ def run_lane_chunk(ctx, params: OptimisationParams, chunk_spec: dict[str, Any],
                                         OptimisationDesign.lane == params.lane,
                                         OptimisationDesign.chunk_index == ctx.chunk_index)
                                  .order_by(OptimisationDesign.trial_number)))
-    return {"lane": params.lane, "chunk_index": ctx.chunk_index, "trial_numbers": numbers}
+    return {"lane": params.lane, "chunk_index": ctx.chunk_index, "trial_numbers": numbers, "pid": os.getpid()}
 
 
 def combine_lane(params: OptimisationParams, results: list[dict[str, Any]]) -> dict[str, Any]:

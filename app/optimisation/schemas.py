@@ -52,8 +52,10 @@ class EIControlIn(_In):
 class SwingIn(_In):
     """One robot swing (robust design: several)."""
 
-    head_speed_mph: float = Field(default=120.0, ge=60.0, le=150.0, description="Target head speed at impact, mph")
+    head_speed_mph: float = Field(default=120.0, ge=60.0, le=140.0, description="Target head speed at impact, mph")
     downswing_s: float | None = Field(default=None, gt=0, description="Downswing duration, s (robot default if omitted)")
+    time_step_ms: float = Field(default=1.0, ge=0.05, le=2.0, description="Swing integration step, ms "
+                                "(1 ms is converged to about 0.5 % in launch and spin against 0.5 ms)")
 
 
 class ConstraintIn(_In):

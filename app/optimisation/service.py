@@ -59,6 +59,13 @@ def validate_study(body: dict[str, Any] | StudyIn) -> StudyIn:
         if swing.downswing_s is not None and swing.downswing_s > settings.max_swing_duration_s:
             raise InputError(("body", "swings", i, "downswing_s"),
                              f"at most {settings.max_swing_duration_s:g} s (max_swing_duration_s)")
+        if swing.downswing_s is not None:
+            from app.physics.swing.robot import RobotSwing, SwingInputError
+
+            try:
+                RobotSwing(downswing_time_s=swing.downswing_s)
+            except SwingInputError as exc:
+                raise InputError(("body", "swings", i, "downswing_s"), exc.reason) from None
     if spec.max_stress_mpa is not None and spec.parameterisation.kind != "thesis_tube":
         raise InputError(("body", "max_stress_mpa"), "the stress constraint needs a tube parameterisation")
     if spec.frequency_band is not None and spec.frequency_band.min_cpm >= spec.frequency_band.max_cpm:

@@ -514,6 +514,7 @@ class EIControlParameterisation:
 # What a shot simulator reports per swing (thesis Table 9 and beyond); units in the names.
 SHOT_RESPONSES = ("ball_speed_mph", "launch_deg", "dispersion_deg", "backspin_rpm", "y_rotation_rad_s",
                   "carry_yd", "head_speed_mph", "max_bending_stress_pa")
+MAGNITUDE_RESPONSES = ("dispersion_deg", "y_rotation_rad_s")
 # Responses of the shaft alone, from its geometry or lab tests.
 STATIC_RESPONSES = ("mass_g", "frequency_cpm")
 OBJECTIVES = {"backspin_rpm": "minimize", "carry_yd": "maximize", "ball_speed_mph": "maximize",
@@ -527,7 +528,8 @@ AGGREGATES = ("mean", "worst")
 class ResponseBound:
     """``lower <= response <= upper`` (either side may be None).
 
-    ``dispersion_deg`` is bounded in magnitude (thesis Table 9: under 15 deg either way).
+    ``dispersion_deg`` and ``y_rotation_rad_s`` are bounded in magnitude (thesis Table 9: under
+    15 deg and 200 rad/s either way).
     """
 
     response: str
@@ -544,7 +546,7 @@ class ResponseBound:
 
     def values(self, value: float) -> list[float]:
         """Constraint values (<= 0 feasible), each scaled by its bound's magnitude (at least 1)."""
-        if self.response == "dispersion_deg":
+        if self.response in MAGNITUDE_RESPONSES:
             value = abs(value)
         out = []
         if self.lower is not None:
@@ -808,3 +810,121 @@ def evaluate_design(variables: Mapping[str, float], problem: DesignProblem,
     if isinstance(par, EIControlParameterisation) and par.monotone and "monotone_ei" not in static:
         cons.append(0.0)  # an explicitly given design (the baseline) is not held to the variable constraint
     return DesignEvaluation(dict(variables), design, responses, per_swing, cons, problem.constraint_names(), objs)
+
+
+# --- the swing robot as the shot simulator ------------------------------------------------------------
+
+@dataclass(frozen=True)
+class ShotSetting:
+    """One robot swing of a problem: the tuned robot and the shot model options.
+
+    ``robot`` is an :class:`app.physics.swing.robot.RobotSwing` tuned once, on the baseline shaft, to
+    ``head_speed_mph`` (:func:`app.physics.swing.shot.tune_swing`): every design is then swung by
+    the same robot, as the thesis's fixed load curves swing every design (3.2.4).
+    """
+
+    robot: Any
+    options: Any
+    head_speed_mph: float
+    with_stress: bool = False
+
+
+def torque_deg_of(design: DesignProfile, grip_from_butt_m: float) -> float:
+    """Twist (deg) of the mounted length (hands to tip) under 1 ft-lbf: ``T int dx / GJ(x)``.
+
+    The swing model takes torsion as one torque figure (app.physics.swing.club.gj_from_torque_deg);
+    this is the figure equivalent to the design's own GJ distribution (J = 2 I, eq. 3.3-5).
+    """
+    x = design.position_m
+    mounted = x <= design.profile.length_m - grip_from_butt_m + 1e-12
+    compliance = float(np.trapezoid(1.0 / design.gj_nm2[mounted], x[mounted]))
+    return math.degrees(units.NM_PER_FT_LBF * compliance)
+
+
+def hands_moment_stress_pa(design: DesignProfile, peak_moment_at_hands_nm: float, grip_from_butt_m: float) -> float:
+    """Peak bending stress (Pa) along the free shaft from the peak moment at the hands.
+
+    The swing reports the bending moment at the hands only; along the free length the moment is
+    taken as that of a tip load, ``M(x) = M_hands x / x_hands`` (x from the tip), the dominant
+    loading near impact (the head's inertia at the tip, physics-notes 4 and 7).  Stress is
+    ``M(x) / S(x)`` with the tube's section modulus.
+    """
+    x_hands = design.profile.length_m - grip_from_butt_m
+    x = design.position_m[design.position_m <= x_hands + 1e-12]
+    return max_bending_stress_pa(design, x, abs(peak_moment_at_hands_nm) * x / x_hands)
+
+
+def swing_shot_responses(design: DesignProfile, setting: ShotSetting) -> dict[str, float]:
+    """Swing the design on the robot; impact and flight; the responses of thesis Table 9 and more.
+
+    Returns
+    -------
+    dict
+        ``ball_speed_mph``, ``launch_deg``, ``dispersion_deg``, ``y_rotation_rad_s`` and
+        ``backspin_rpm`` by thesis eqs. 3.3-7 to 3.3-10 (impact module's thesis axes),
+        ``carry_yd``, ``head_speed_mph``, ``dynamic_loft_deg``, ``attack_deg``, ``torque_deg``, and
+        ``max_bending_stress_pa`` when the setting asks for it.
+    """
+    from dataclasses import replace
+
+    from app.physics.swing.shot import simulate_shot
+
+    grip_m = units.mm_to_m(setting.options.grip_from_butt_mm)
+    torque = min(max(torque_deg_of(design, grip_m), 0.5), 15.0)
+    options = replace(setting.options, torque_deg=torque, record_history=setting.with_stress)
+    shot = simulate_shot(design.profile, setting.robot, options=options)
+    q = shot.launch.thesis_quantities()
+    out = {"ball_speed_mph": q["velocity_magnitude_mph"], "launch_deg": q["launch_angle_deg"],
+           "dispersion_deg": q["dispersion_angle_deg"], "y_rotation_rad_s": float(q["y_rot_rad_s"]),
+           "backspin_rpm": float(units.rad_s_to_rpm(q["backspin_rad_s"])),
+           "carry_yd": float(units.m_to_yd(shot.flight.carry_m)),
+           "head_speed_mph": float(units.mps_to_mph(shot.swing_impact.head_speed_m_s)),
+           "dynamic_loft_deg": float(shot.swing_impact.dynamic_loft_deg),
+           "attack_deg": float(shot.swing_impact.attack_deg), "torque_deg": float(torque)}
+    if setting.with_stress:
+        h = shot.history
+        peak = float(np.max(np.hypot(np.asarray(h.lead_moment_nm), np.asarray(h.toe_moment_nm))))
+        out["peak_moment_at_hands_nm"] = peak
+        out["max_bending_stress_pa"] = hands_moment_stress_pa(design, peak, grip_m)
+    return {k: float(v) for k, v in out.items()}
+
+
+def tune_settings(baseline: DesignProfile, swings: Sequence[Mapping[str, Any]], with_stress: bool) -> list[ShotSetting]:
+    """Tune the robot once per swing on the baseline shaft (head speed, and in-line club at impact).
+
+    Each swing mapping has ``head_speed_mph``, optional ``downswing_s`` and ``time_step_ms``.
+    """
+    from dataclasses import replace
+
+    from app.physics.swing.robot import RobotSwing
+    from app.physics.swing.shot import ShotOptions, tune_swing
+
+    out = []
+    for sw in swings:
+        robot = RobotSwing(dt_s=float(sw.get("time_step_ms") or 1.0) * 1e-3)
+        if sw.get("downswing_s") is not None:
+            robot = replace(robot, downswing_time_s=float(sw["downswing_s"]))
+        options = ShotOptions(record_history=False)
+        options = replace(options, torque_deg=min(max(torque_deg_of(baseline, units.mm_to_m(options.grip_from_butt_mm)),
+                                                      0.5), 15.0))
+        tuned = tune_swing(baseline.profile, robot, head_speed_mph=float(sw["head_speed_mph"]), options=options)
+        out.append(ShotSetting(tuned, options, float(sw["head_speed_mph"]), with_stress))
+    return out
+
+
+def setting_to_dict(setting: ShotSetting) -> dict:
+    from dataclasses import asdict
+
+    return {"robot": setting.robot.to_dict(), "options": asdict(setting.options),
+            "head_speed_mph": setting.head_speed_mph, "with_stress": setting.with_stress}
+
+
+def setting_from_dict(d: Mapping[str, Any]) -> ShotSetting:
+    from app.physics.swing.robot import RobotSwing
+    from app.physics.swing.shot import ShotOptions
+
+    robot = dict(d["robot"])
+    for name in ("arm_moment_nm", "wrist_moment_nm", "roll_moment_nm"):
+        robot[name] = tuple(tuple(p) for p in robot[name])
+    return ShotSetting(RobotSwing(**robot), ShotOptions(**d["options"]), float(d["head_speed_mph"]),
+                       bool(d["with_stress"]))

@@ -49,6 +49,13 @@ REPLAYED_HEADER = "Idempotent-Replayed"
 # --- helpers -----------------------------------------------------------------------------------
 
 
+def _released(session: Session, value: Any) -> Any:
+    """Return ``value`` after ending the read-only transaction, so the connection goes back to the
+    pool now rather than when the session dependency is torn down."""
+    session.rollback()
+    return value
+
+
 def _json(model: Any) -> Any:
     return model.model_dump(mode="json") if hasattr(model, "model_dump") else model
 
@@ -117,7 +124,7 @@ def list_shafts(
 ) -> ShaftPage:
     items, total = service.list_shafts(session, principal.lab_id, q=q, manufacturer=manufacturer, flex=flex,
                                        tag=tag, sort=sort, page=page, page_size=page_size)
-    return ShaftPage(items=items, total=total, page=page, page_size=page_size)
+    return _released(session, ShaftPage(items=items, total=total, page=page, page_size=page_size))
 
 
 @router.get("/export", summary="Export the lab's library as JSON (re-importable) or CSV (one row per shaft)")
@@ -208,7 +215,7 @@ def bulk_import(body: BulkImport, request: Request, session: SessionDep, princip
 
 @router.get("/{shaft_id}", response_model=ShaftOut, summary="Get a shaft")
 def get_shaft(shaft_id: int, session: SessionDep, principal: ReadPrincipal) -> ShaftOut:
-    return service.shaft_out(session, service.get_shaft(session, principal.lab_id, shaft_id))
+    return _released(session, service.shaft_out(session, service.get_shaft(session, principal.lab_id, shaft_id)))
 
 
 @router.patch("/{shaft_id}", response_model=ShaftOut, summary="Change a shaft's metadata")
@@ -241,14 +248,15 @@ def export_shaft(shaft_id: int, session: SessionDep, principal: ReadPrincipal,
 @router.get("/{shaft_id}/measurements", response_model=list[MeasurementSummary],
             summary="The shaft's measurement sets, oldest first")
 def list_measurements(shaft_id: int, session: SessionDep, principal: ReadPrincipal) -> list[MeasurementSummary]:
-    return service.list_measurements(session, principal.lab_id, shaft_id)
+    return _released(session, service.list_measurements(session, principal.lab_id, shaft_id))
 
 
 @router.get("/{shaft_id}/measurements/{measurement_id}", response_model=MeasurementOut,
             summary="One measurement set with its points")
 def get_measurement(shaft_id: int, measurement_id: int, session: SessionDep,
                     principal: ReadPrincipal) -> MeasurementOut:
-    return service.measurement_out(service.get_measurement(session, principal.lab_id, shaft_id, measurement_id))
+    m = service.get_measurement(session, principal.lab_id, shaft_id, measurement_id)
+    return _released(session, service.measurement_out(m))
 
 
 _MEASUREMENT_BODY = {
@@ -275,13 +283,16 @@ async def add_measurement(shaft_id: int, request: Request, session: SessionDep, 
     parsed: ParsedCsv | None = None
     if content_type == "multipart/form-data":
         form = await request.form()
-        upload = form.get("file")
-        if upload is None or isinstance(upload, str):
-            raise InputError(FILE_LOC, "a multipart measurement needs a 'file' part with the CSV")
-        data = await upload.read()
-        parsed = parse_ei_csv(data, max_rows=get_settings().max_csv_rows)
-        measurement = _measurement_from_csv(parsed, _text(form, "external_id"), _text(form, "measured_at"),
-                                            _text(form, "source"), upload.filename)
+        try:
+            upload = form.get("file")
+            if upload is None or isinstance(upload, str):
+                raise InputError(FILE_LOC, "a multipart measurement needs a 'file' part with the CSV")
+            data = await upload.read()
+            parsed = parse_ei_csv(data, max_rows=get_settings().max_csv_rows)
+            measurement = _measurement_from_csv(parsed, _text(form, "external_id"), _text(form, "measured_at"),
+                                                _text(form, "source"), upload.filename)
+        finally:
+            await form.close()
     elif content_type == "application/json":
         try:
             raw = await request.json()

@@ -100,10 +100,11 @@ class ShaftFields(_Strict):
     notes: str = Field(default="", max_length=10_000)
     tags: list[Tag] = Field(default_factory=list, max_length=MAX_TAGS)
 
-    @field_validator("name", "manufacturer", "model", "flex")
+    @field_validator("name", "manufacturer", "model", "flex", mode="before")
     @classmethod
-    def _strip(cls, value: str) -> str:
-        return value.strip()
+    def _strip(cls, value: object) -> object:
+        # Before the length checks, so a name of spaces is "too short", not stored blank.
+        return value.strip() if isinstance(value, str) else value
 
     @field_validator("tags")
     @classmethod
@@ -139,6 +140,9 @@ class ShaftUpdate(_Strict):
     torque_deg: float | None = Field(default=None, gt=0, le=20)
     notes: str | None = Field(default=None, max_length=10_000)
     tags: list[Tag] | None = Field(default=None, max_length=MAX_TAGS)
+
+    _strip = field_validator("name", "manufacturer", "model", "flex", mode="before")(
+        lambda value: value.strip() if isinstance(value, str) else value)
 
     @model_validator(mode="after")
     def _required_stay_set(self) -> ShaftUpdate:

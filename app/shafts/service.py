@@ -277,13 +277,28 @@ def add_measurement(session: Session, lab_id: int, shaft: Shaft, data: Measureme
         m = MeasurementSet(**values)
         session.add(m)
         session.flush()
+        _queue_analysis(session, lab_id, m)
         return m, True
     # The unique (shaft_id, external_id) constraint, not the lookup above, is what stops a
     # concurrent retry from storing a duplicate.
     new_id = insert_unless_exists(session, MeasurementSet, values, ("shaft_id", "external_id"))
     if new_id is None:
         return _replay_external(_by_external_id(session, shaft.id, data.external_id), digest), False
-    return session.get(MeasurementSet, new_id), True
+    m = session.get(MeasurementSet, new_id)
+    _queue_analysis(session, lab_id, m)
+    return m, True
+
+
+def _queue_analysis(session: Session, lab_id: int, measurement: MeasurementSet) -> None:
+    """Queue the lab-test analysis of a new measurement set (jobs, issue 4).
+
+    The job row joins this transaction; its task message is published only after the commit, and
+    a broker that is down leaves the job queued for the worker's reaper, so the upload never fails
+    because of the queue.
+    """
+    from app.jobs import service as jobs_service
+
+    jobs_service.submit(session, lab_id, "analysis", {"measurement_id": measurement.id})
 
 
 def _by_external_id(session: Session, shaft_id: int, external_id: str) -> MeasurementSet | None:

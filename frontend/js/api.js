@@ -199,6 +199,19 @@ export const jobs = {
   eventsUrl: (id) => `${BASE}/jobs/${encodeURIComponent(id)}/events`,
 };
 
+// --- optimisation studies -----------------------------------------------------------------
+
+export const studies = {
+  create: (body, idempotencyKey) => request("POST", "/optimisation", { json: body, headers: idempotencyHeader(idempotencyKey) }),
+  list: (query) => request("GET", "/optimisation", { query }),
+  get: (id) => request("GET", `/optimisation/${encodeURIComponent(id)}`),
+  cancel: (id) => request("POST", `/optimisation/${encodeURIComponent(id)}/cancel`),
+  designs: (id, query) => request("GET", `/optimisation/${encodeURIComponent(id)}/designs`, { query }),
+  pareto: (id) => request("GET", `/optimisation/${encodeURIComponent(id)}/pareto`),
+  summary: (id, top = 7) => request("GET", `/optimisation/${encodeURIComponent(id)}/summary`, { query: { top } }),
+  profiles: (id, top = 5) => request("GET", `/optimisation/${encodeURIComponent(id)}/profiles`, { query: { top } }),
+};
+
 // --- simulations ----------------------------------------------------------------------------
 
 export const simulations = {

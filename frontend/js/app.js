@@ -14,6 +14,8 @@ const ROUTES = [
   { pattern: /^\/swing$/, view: "swing", title: "Swing", nav: "swing" },
   { pattern: /^\/jobs$/, view: "jobs", title: "Jobs", nav: "jobs" },
   { pattern: /^\/jobs\/([^/]+)$/, view: "job", title: "Job", nav: "jobs" },
+  { pattern: /^\/studies\/([^/]+)$/, view: "study", title: "Optimisation study", nav: "jobs" },
+  { pattern: /^\/fitting(?:\/([^/]+))?$/, view: "fitting", title: "Fitting tools", nav: "fitting" },
 ];
 
 const state = { user: null, cleanup: null, renderId: 0 };

@@ -213,6 +213,7 @@ def shot(screenshots_dir):
 
     def take(page, name: str, *, full_page: bool = False) -> Path:
         path = screenshots_dir / f"{name}.png"
+        page.evaluate("() => { document.activeElement?.blur(); window.scrollTo(0, 0); }")
         page.wait_for_timeout(300)  # let Plotly's transitions settle
         page.screenshot(path=str(path))
         if full_page:

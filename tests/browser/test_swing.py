@@ -19,7 +19,10 @@ def test_swing_two_shafts_shows_traces_numbers_and_trajectory(page, live_server,
     page.select_option("#swing-shaft-b", str(soft["id"]))
     page.fill("#swing-head-speed", "100")
     page.click("#swing-run")
-    page.wait_for_function("document.querySelector('#swing-trajectory-chart')?.data?.length === 2", timeout=120_000)
+    page.wait_for_selector("#swing-trajectory-chart[data-rendered], #swing-results .error-panel", timeout=120_000)
+    errors = page.locator("#swing-results .error-panel")
+    assert errors.count() == 0, errors.first.inner_text()
+    page.wait_for_function("document.querySelector('#swing-trajectory-chart')?.data?.length === 2")
     traj = page.evaluate("""document.querySelector('#swing-trajectory-chart').data.map(
         t => ({type: t.type, n: t.x.length, maxZ: Math.max(...t.z), maxX: Math.max(...t.x)}))""")
     assert all(t["type"] == "scatter3d" and t["n"] > 10 for t in traj)

@@ -66,4 +66,38 @@ def test_bad_csv_shows_the_row_and_column_from_the_api(page, tmp_path, shot):
     assert bad_row.get_attribute("data-row") == "3"
     assert bad_row.locator("td.cell-error").get_attribute("data-column") == "ei_nm2"
     assert "#/upload" in page.url
-    shot(page, "upload-bad-csv")
+    shot(page, "upload-bad-csv", full_page=True)
+
+
+def test_measured_frequencies_give_percent_error_per_zone_rigid_and_spring(page, shot):
+    page.goto("/#/upload")
+    page.set_input_files("#upload-file", str(SAMPLE_CSV))
+    page.wait_for_function("document.querySelector('#upload-preview-chart')?.data?.length === 2")
+    fill_metadata(page, "Measured upload")
+    measured_cpm = {991: 300.0, 787: 380.0, 584: 520.0, 381: 860.0}
+    for mm, cpm in measured_cpm.items():
+        page.fill(f"#measured-{mm}", str(cpm))
+    page.click("#upload-save")
+    page.wait_for_url("**/#/shafts/*")
+    page.wait_for_selector("#frequency-table tbody tr")
+    rows = page.locator("#frequency-table tbody tr")
+    first = rows.nth(0).locator("td")
+    rigid, measured, error = (first.nth(i).inner_text() for i in (1, 3, 4))
+    assert float(measured) == pytest.approx(300.0)
+    expected = 100 * (float(rigid.replace(",", "")) - 300.0) / 300.0
+    assert float(error.replace("%", "").replace("+", "").strip()) == pytest.approx(expected, abs=0.06)
+    assert page.evaluate("document.querySelector('#frequency-chart').data.map(t => t.name)") == [
+        "Predicted, rigid clamp", "Measured"]
+
+    page.fill("#clamp-stiffness", "20000")
+    page.click("#spring-predict")
+    page.wait_for_function("document.querySelector('#frequency-chart')?.data?.length === 3", timeout=120_000)
+    first = page.locator("#frequency-table tbody tr").nth(0).locator("td")
+    rigid_cpm = float(first.nth(1).inner_text().replace(",", ""))
+    spring_cpm = float(first.nth(2).inner_text().replace(",", ""))
+    assert spring_cpm < rigid_cpm  # a compliant clamp lowers every zone's frequency
+    assert "%" in first.nth(5).inner_text()
+    annotations = page.evaluate("document.querySelector('#frequency-chart').layout.annotations.map(a => a.text)")
+    assert len(annotations) == 4 and all("spring" in a for a in annotations)
+    shot(page, "shaft-measured-frequencies", full_page=True)
+    assert not page.js_errors

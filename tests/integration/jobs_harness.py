@@ -301,3 +301,70 @@ def scenario_cancel_queued_and_published_late(backend: Backend) -> None:
         assert api.wait_final(waiting["id"], 30, backend)["state"] == "succeeded"
         assert api.job(doomed["id"])["state"] == "cancelled"
         assert all(c["state"] == "pending" for c in chunk_rows(doomed["id"]))
+
+
+STANDARD_POINTS = [{"position_mm": 125.0 + 50.0 * i, "ei_nm2": 20.0 + 8.0 * i} for i in range(18)]
+
+
+def scenario_library_kinds(backend: Backend) -> None:
+    """Uploads queue analyses the worker stores; a whole-library re-analysis and a what-if sweep run."""
+    from sqlalchemy import func, select
+
+    from app.analyses.models import Analysis
+    from app.core.db import session_scope
+
+    backend.start_worker()
+    with api_for_new_lab() as api:
+        shafts = []
+        for i in range(3):
+            r = api.client.post("/api/v1/shafts", headers=api.headers, json={
+                "name": f"S{i}", "length_in": 45.0, "mass_g": 60.0 + i,
+                "measurement": {"points": STANDARD_POINTS}})
+            assert r.status_code == 201, r.text
+            shafts.append(r.json())
+        auto = api.client.get("/api/v1/jobs", params={"kind": "analysis"}, headers=api.headers).json()["items"]
+        assert len(auto) == 3
+        for job in auto:
+            final = api.wait_final(job["id"], 30, backend)
+            assert final["state"] == "succeeded", final
+            assert final["result"]["count"] == 1 and final["result"]["analysed"][0]["analysis_id"]
+        with session_scope() as s:
+            stored = s.scalar(select(func.count()).select_from(Analysis).where(Analysis.lab_id == api.lab_id))
+        assert stored == 3
+
+        again = api.submit("reanalysis", shafts_per_chunk=2)
+        assert again["progress_total"] == 2
+        final = api.wait_final(again["id"], 30, backend)
+        assert final["state"] == "succeeded", final
+        measured = sorted(s["latest_measurement_id"] for s in shafts)
+        assert sorted(a["measurement_id"] for a in final["result"]["analysed"]) == measured
+        with session_scope() as s:
+            # Idempotent: re-analysing with the same configuration stores nothing new.
+            assert s.scalar(select(func.count()).select_from(Analysis).where(Analysis.lab_id == api.lab_id)) == 3
+
+        sweep = api.submit("sweep", shaft_id=shafts[0]["id"], tip_mass_g=[150.0, 250.0],
+                           cantilever_mm=[787.0, 991.0], butt_trim_mm=[0.0, 200.0], points_per_chunk=3)
+        assert sweep["progress_total"] == 3
+        final = api.wait_final(sweep["id"], 30, backend)
+        assert final["state"] == "succeeded", final
+        points = final["result"]["points"]
+        assert len(points) == 8
+        ok = [p for p in points if "error" not in p]
+        short = [p for p in points if "error" in p]
+        # 45 in minus 200 mm is shorter than the 1050 mm static span: recorded, not fatal.
+        assert all(p["butt_trim_mm"] == 0.0 for p in ok) and all(p["butt_trim_mm"] == 200.0 for p in short)
+        assert len(ok) == 4
+        by = {(p["tip_mass_g"], p["cantilever_mm"]): p["zonal"][0]["cpm"] for p in ok}
+        # A heavier tip mass and a longer cantilever both lower the frequency.
+        assert by[(250.0, 787.0)] < by[(150.0, 787.0)] and by[(150.0, 991.0)] < by[(150.0, 787.0)]
+
+
+def scenario_chunk_time_limit(backend: Backend) -> None:
+    """A chunk that outlives the soft time limit fails its job with a clear error (not retried)."""
+    backend.start_worker({"JOB_CHUNK_SOFT_TIME_LIMIT_S": "1", "JOB_CHUNK_TIME_LIMIT_S": "5"})
+    with api_for_new_lab() as api:
+        job = api.submit("probe", chunks=2, chunk_ms=3000)
+        final = api.wait_final(job["id"], 30, backend)
+        assert final["state"] == "failed", final
+        assert final["error"] == "chunk 0: exceeded the chunk time limit of 1 s"
+        assert [c["state"] for c in chunk_rows(job["id"])] == ["pending", "pending"]

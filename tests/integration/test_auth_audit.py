@@ -2,27 +2,30 @@
 
 from __future__ import annotations
 
+import secrets
+
 import pytest
 from fastapi.testclient import TestClient
 from sqlalchemy import func, select
 
 from app.audit import service as audit
 from app.audit.models import AuditEvent
-from app.core.db import Base, get_engine, reset_engine, session_factory, session_scope
-from app.core.models_registry import import_all_models
+from app.core.db import session_factory, session_scope
 from app.core.security import Principal
 from app.labs import service
 
+SUFFIX = {"value": ""}
+
 
 @pytest.fixture()
-def db(tmp_path, monkeypatch):
-    monkeypatch.setenv("DATABASE_URL", f"sqlite:///{tmp_path / 'audit.db'}")
-    monkeypatch.setenv("DATA_DIR", str(tmp_path))
-    reset_engine()
-    import_all_models()
-    Base.metadata.create_all(get_engine())
-    yield
-    reset_engine()
+def db(app_env):
+    """The shared session database of tests/conftest.py; every test gets its own lab names."""
+    SUFFIX["value"] = secrets.token_hex(4)
+    return app_env
+
+
+def n(name: str) -> str:
+    return f"{name}-{SUFFIX['value']}"
 
 
 @pytest.fixture()
@@ -33,6 +36,7 @@ def client(db):
 
 
 def lab_with_key(name: str, role: str = "admin") -> tuple[int, str]:
+    name = n(name)
     with session_scope() as s:
         lab = s.scalar(select(service.Lab).where(service.Lab.name == name)) or service.create_lab(s, name)
         _, key = service.create_api_key(s, lab.id, "read,write,jobs", role)
@@ -43,28 +47,28 @@ def auth(key: str) -> dict[str, str]:
     return {"Authorization": f"Bearer {key}"}
 
 
-def count_events() -> int:
+def count_events(lab_id: int) -> int:
     with session_scope() as s:
-        return s.scalar(select(func.count()).select_from(AuditEvent))
+        return s.scalar(select(func.count()).select_from(AuditEvent).where(AuditEvent.lab_id == lab_id))
 
 
 def test_record_commits_with_the_change_and_vanishes_with_a_rollback(db):
     with session_scope() as s:
-        lab = service.create_lab(s, "lab-a")
-        boss = service.create_user(s, lab.id, "boss", "a long password", "admin")
+        lab = service.create_lab(s, n("lab-a"))
+        boss = service.create_user(s, lab.id, n("boss"), "a long password", "admin")
     principal = Principal(lab_id=lab.id, user_id=boss.id, api_key_id=None, role="admin", scopes=frozenset({"write"}))
     s = session_factory()()
     try:
-        service.create_user(s, lab.id, "ghost", "a long password", "fitter")
+        service.create_user(s, lab.id, n("ghost"), "a long password", "fitter")
         audit.record(s, principal, "user.create", "user", 1, {"username": "ghost"})
         s.rollback()
     finally:
         s.close()
-    assert count_events() == 0
+    assert count_events(lab.id) == 0
     with session_scope() as s:
         audit.record(s, principal, "shaft.create", "shaft", 42, {"name": "X", "bad": float("nan")})
     with session_scope() as s:
-        event = s.scalar(select(AuditEvent))
+        event = s.scalar(select(AuditEvent).where(AuditEvent.lab_id == lab.id))
         assert (event.action, event.resource_type, event.resource_id) == ("shaft.create", "shaft", "42")
         assert event.details == {"name": "X", "bad": None}
         assert event.actor == f"user:{boss.id}" and event.actor_user_id == boss.id
@@ -72,7 +76,7 @@ def test_record_commits_with_the_change_and_vanishes_with_a_rollback(db):
 
 def test_system_events_need_a_lab(db):
     with session_scope() as s:
-        lab = service.create_lab(s, "lab-a")
+        lab = service.create_lab(s, n("lab-a"))
         with pytest.raises(ValueError, match="lab_id"):
             audit.record(s, None, "job.finish", "job", 1)
         event = audit.record(s, None, "job.finish", "job", 1, lab_id=lab.id)
@@ -95,11 +99,11 @@ def test_admin_api_actions_are_audited_and_listed_newest_first(client):
 
 
 def test_failed_request_leaves_no_audit_row(client):
-    _, admin = lab_with_key("lab-a")
-    before = count_events()
+    lab_id, admin = lab_with_key("lab-a")
+    before = count_events(lab_id)
     r = client.post("/api/v1/lab/users", json={"username": "x", "password": "short"}, headers=auth(admin))
     assert r.status_code == 422
-    assert count_events() == before
+    assert count_events(lab_id) == before
 
 
 def test_audit_is_admin_only_and_per_lab(client):
@@ -114,8 +118,9 @@ def test_audit_is_admin_only_and_per_lab(client):
 
 def test_login_is_audited(client):
     with session_scope() as s:
-        lab = service.create_lab(s, "lab-a")
-        service.create_user(s, lab.id, "boss", "a long password", "admin")
-    assert client.post("/api/v1/auth/login", json={"username": "boss", "password": "a long password"}).status_code == 200
+        lab = service.create_lab(s, n("lab-a"))
+        service.create_user(s, lab.id, n("boss"), "a long password", "admin")
+    login = client.post("/api/v1/auth/login", json={"username": n("boss"), "password": "a long password"})
+    assert login.status_code == 200
     events = client.get("/api/v1/audit").json()["items"]
     assert events[0]["action"] == "auth.login" and events[0]["actor"].startswith("user:")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import secrets
+
 import pytest
 from fastapi import FastAPI
 from fastapi import routing as fastapi_routing
@@ -9,26 +11,25 @@ from fastapi.testclient import TestClient
 from sqlalchemy import select
 
 from app.core import security
-from app.core.db import Base, get_engine, reset_engine, session_scope
-from app.core.models_registry import import_all_models
+from app.core.db import session_scope
 from app.labs import service
 from app.labs.models import ApiKey, RateCounter
 
+SUFFIX = {"value": ""}
+
 
 @pytest.fixture()
-def db(tmp_path, monkeypatch):
-    """A fresh SQLite database with every table, as the running service would have."""
-    url = f"sqlite:///{tmp_path / 'auth.db'}"
-    monkeypatch.setenv("DATABASE_URL", url)
-    monkeypatch.setenv("DATA_DIR", str(tmp_path))
-    reset_engine()
-    import_all_models()
-    Base.metadata.create_all(get_engine())
-    yield url
-    reset_engine()
+def db(app_env):
+    """The migrated session database of tests/conftest.py (SQLite, and PostgreSQL under ``pg``).
+
+    It is shared by the tests of a session, so every test gets its own lab names.
+    """
+    SUFFIX["value"] = secrets.token_hex(4)
+    return app_env
 
 
 def make_lab_key(name: str, scopes="read,write,jobs", role="fitter") -> tuple[int, int, str]:
+    name = f"{name}-{SUFFIX['value']}"
     with session_scope() as s:
         lab = s.scalar(select(service.Lab).where(service.Lab.name == name)) or service.create_lab(s, name)
         key, plaintext = service.create_api_key(s, lab.id, scopes, role, f"{name}-{role}")
@@ -39,6 +40,21 @@ def iter_app_routes(app):
     """Every route of the app, routers included (FastAPI >= 0.16x keeps included routers nested)."""
     iter_contexts = getattr(fastapi_routing, "iter_route_contexts", None)
     return iter_contexts(app.routes) if iter_contexts else iter(app.routes)
+
+
+def principal_guards(route) -> set:
+    """The identity dependencies (require_read, require_write ...) anywhere in a route's dependency tree."""
+    known = {security.get_principal, security.require_read, security.require_write, security.require_jobs,
+             security.require_admin}
+    found, stack = set(), [getattr(getattr(route, "original_route", route), "dependant", None)]
+    while stack:
+        dependant = stack.pop()
+        if dependant is None:
+            continue
+        if dependant.call in known:
+            found.add(dependant.call)
+        stack.extend(dependant.dependencies)
+    return found
 
 
 def bearer(key: str) -> dict[str, str]:
@@ -177,9 +193,15 @@ def test_every_state_changing_route_of_the_app_refuses_a_read_only_key(client):
     _, _, plaintext = make_lab_key("lab-a", scopes="read")
     _, _, readonly_role = make_lab_key("lab-a", scopes="read,write,jobs", role="readonly")
     checked = 0
+    compute_only = []
     for route in iter_app_routes(client.app):
         methods = (getattr(route, "methods", None) or set()) & security.UNSAFE_METHODS
         if not methods or route.path in ("/api/v1/auth/login", "/api/v1/auth/logout"):
+            continue
+        guards = principal_guards(route)
+        assert guards, f"{sorted(methods)} {route.path} takes no principal: anyone may call it"
+        if guards <= {security.require_read, security.get_principal}:
+            compute_only.append(route.path)  # a POST that only computes (e.g. a fit), declared read-only
             continue
         path = route.path
         for name in getattr(route, "param_convertors", {}):
@@ -226,18 +248,19 @@ def test_job_rate_limit_is_separate_from_writes(mini, monkeypatch):
 
 def test_rate_counter_counts_exactly_and_forgets_old_windows(db):
     with session_scope() as s:
-        results = [security.hit_rate_counter(s, "key:7", "write", 2, now_s=6000.0) for _ in range(3)]
+        actor = f"test:{SUFFIX['value']}"
+        results = [security.hit_rate_counter(s, actor, "write", 2, now_s=6000.0) for _ in range(3)]
         assert [ok for ok, _ in results] == [True, True, False]
         assert results[0][1] == 60
-        ok, retry = security.hit_rate_counter(s, "key:7", "write", 2, now_s=6061.5)
+        ok, retry = security.hit_rate_counter(s, actor, "write", 2, now_s=6061.5)
         assert ok and retry == 59
-        rows = s.scalars(select(RateCounter).where(RateCounter.principal == "key:7")).all()
+        rows = s.scalars(select(RateCounter).where(RateCounter.principal == actor)).all()
         assert [(r.window_start, r.count) for r in rows] == [(6060, 1)]
 
 
 def test_service_rejects_bad_scopes_and_roles(db):
     with session_scope() as s:
-        lab = service.create_lab(s, "lab-a")
+        lab = service.create_lab(s, f"lab-a-{SUFFIX['value']}")
         with pytest.raises(service.IdentityError) as exc:
             service.create_api_key(s, lab.id, "read,delete")
         assert exc.value.field == "scopes" and "delete" in exc.value.reason

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import secrets
 from datetime import timedelta
 
 import pytest
@@ -9,27 +10,28 @@ from fastapi.testclient import TestClient
 from sqlalchemy import select
 
 from app.core import security
-from app.core.db import Base, get_engine, reset_engine, session_scope, utcnow
-from app.core.models_registry import import_all_models
+from app.core.db import session_scope, utcnow
 from app.labs import service
 from app.labs.models import User, WebSession
 
 PASSWORD = "correct horse battery staple"
 
 
-@pytest.fixture()
-def db(tmp_path, monkeypatch):
-    monkeypatch.setenv("DATABASE_URL", f"sqlite:///{tmp_path / 'session.db'}")
-    monkeypatch.setenv("DATA_DIR", str(tmp_path))
-    reset_engine()
-    import_all_models()
-    Base.metadata.create_all(get_engine())
-    yield
-    reset_engine()
+SUFFIX = {"value": ""}
+
+
+@pytest.fixture(autouse=True)
+def _unique_names():
+    """The session databases are shared (tests/conftest.py): every test gets its own names."""
+    SUFFIX["value"] = secrets.token_hex(4)
+
+
+def n(name: str) -> str:
+    return f"{name}-{SUFFIX['value']}"
 
 
 @pytest.fixture()
-def client(db):
+def client(app_env):
     from app.main import create_app
 
     return TestClient(create_app())
@@ -37,12 +39,20 @@ def client(db):
 
 def make_user(username="alice", role="admin", lab="lab-a") -> int:
     with session_scope() as s:
-        lab_row = s.scalar(select(service.Lab).where(service.Lab.name == lab)) or service.create_lab(s, lab)
-        return service.create_user(s, lab_row.id, username, PASSWORD, role).id
+        lab_row = s.scalar(select(service.Lab).where(service.Lab.name == n(lab))) or service.create_lab(s, n(lab))
+        return service.create_user(s, lab_row.id, n(username), PASSWORD, role).id
 
 
 def login(client: TestClient, username="alice", password=PASSWORD):
-    return client.post("/api/v1/auth/login", json={"username": username, "password": password})
+    return client.post("/api/v1/auth/login", json={"username": n(username), "password": password})
+
+
+def user_named(s, username="alice") -> User:
+    return s.scalar(select(User).where(User.username == n(username)))
+
+
+def web_sessions(s, username="alice") -> list[WebSession]:
+    return list(s.scalars(select(WebSession).where(WebSession.user_id == user_named(s, username).id)))
 
 
 def set_cookie_headers(response) -> dict[str, str]:
@@ -54,7 +64,7 @@ def test_login_sets_httponly_lax_session_cookie_and_readable_csrf_cookie(client)
     r = login(client)
     assert r.status_code == 200, r.text
     body = r.json()
-    assert body["user"]["username"] == "alice" and body["role"] == "admin" and body["lab"]["name"] == "lab-a"
+    assert body["user"]["username"] == n("alice") and body["role"] == "admin" and body["lab"]["name"] == n("lab-a")
     cookies = set_cookie_headers(r)
     session_cookie = cookies[security.SESSION_COOKIE].lower()
     csrf_cookie = cookies[security.CSRF_COOKIE].lower()
@@ -78,10 +88,10 @@ def test_session_token_is_stored_only_as_a_hash(client):
     login(client)
     token = client.cookies[security.SESSION_COOKIE]
     with session_scope() as s:
-        rows = s.scalars(select(WebSession)).all()
+        rows = web_sessions(s)
         assert len(rows) == 1
         assert rows[0].token_hash == security.sha256_hex(token) != token
-        user = s.scalar(select(User))
+        user = user_named(s)
         assert PASSWORD not in user.password_hash and user.password_hash.startswith("$argon2id$")
 
 
@@ -98,7 +108,7 @@ def test_me_with_session_then_logout_ends_it_server_side(client):
     make_user()
     csrf = login(client).json()["csrf_token"]
     me = client.get("/api/v1/auth/me")
-    assert me.status_code == 200 and me.json()["user"]["username"] == "alice"
+    assert me.status_code == 200 and me.json()["user"]["username"] == n("alice")
     assert me.json()["api_key"] is None and me.json()["scopes"] == ["jobs", "read", "write"]
     stolen = client.cookies[security.SESSION_COOKIE]
 
@@ -113,7 +123,7 @@ def test_me_with_session_then_logout_ends_it_server_side(client):
     replay = thief.get("/api/v1/auth/me")
     assert replay.status_code == 401
     with session_scope() as s:
-        assert s.scalar(select(WebSession)).revoked_at is not None
+        assert web_sessions(s)[0].revoked_at is not None
 
 
 def test_logout_without_csrf_token_is_refused(client):
@@ -132,7 +142,7 @@ def test_state_changing_session_request_without_matching_csrf_gets_403(client, h
     assert r.status_code == 403, r.text
     assert "CSRF" in r.json()["detail"]
     with session_scope() as s:
-        assert service.list_api_keys(s, s.scalar(select(User)).lab_id) == []
+        assert service.list_api_keys(s, user_named(s).lab_id) == []
 
 
 def test_csrf_cookie_value_alone_is_not_enough_it_must_match_the_session_row(client):
@@ -158,7 +168,7 @@ def test_bearer_requests_need_no_csrf_and_a_bad_bearer_does_not_fall_back_to_the
     make_user()
     login(client)
     with session_scope() as s:
-        lab_id = s.scalar(select(User)).lab_id
+        lab_id = user_named(s).lab_id
         _, key = service.create_api_key(s, lab_id, "read,write", "admin")
     r = client.post("/api/v1/lab/api-keys", json={"scopes": ["read"]}, headers={"Authorization": f"Bearer {key}"})
     assert r.status_code == 201
@@ -170,7 +180,7 @@ def test_expired_session_gets_401(client):
     make_user()
     login(client)
     with session_scope() as s:
-        s.scalar(select(WebSession)).expires_at = utcnow() - timedelta(seconds=1)
+        web_sessions(s)[0].expires_at = utcnow() - timedelta(seconds=1)
     r = client.get("/api/v1/auth/me")
     assert r.status_code == 401 and "expired" in r.json()["detail"]
 
@@ -182,7 +192,7 @@ def test_session_expiry_follows_the_configured_ttl(client, monkeypatch):
     before = utcnow()
     login(client)
     with session_scope() as s:
-        expires_at = security._aware(s.scalar(select(WebSession)).expires_at)
+        expires_at = security._aware(web_sessions(s)[0].expires_at)
     assert timedelta(hours=2) - timedelta(seconds=5) <= expires_at - before <= timedelta(hours=2, seconds=5)
 
 
@@ -226,13 +236,13 @@ def test_admin_creates_users_in_own_lab_with_validation(client):
     make_user("boss", role="admin")
     csrf = login(client, "boss").json()["csrf_token"]
     h = {security.CSRF_HEADER: csrf}
-    r = client.post("/api/v1/lab/users", json={"username": "fit2", "password": "longenough1", "role": "fitter"},
+    r = client.post("/api/v1/lab/users", json={"username": n("fit2"), "password": "longenough1", "role": "fitter"},
                     headers=h)
     assert r.status_code == 201 and "password" not in r.json() and "password_hash" not in r.json()
-    dup = client.post("/api/v1/lab/users", json={"username": "fit2", "password": "longenough1"}, headers=h)
+    dup = client.post("/api/v1/lab/users", json={"username": n("fit2"), "password": "longenough1"}, headers=h)
     assert dup.status_code == 409 and dup.json()["detail"][0]["loc"] == ["body", "username"]
-    short = client.post("/api/v1/lab/users", json={"username": "fit3", "password": "short"}, headers=h)
+    short = client.post("/api/v1/lab/users", json={"username": n("fit3"), "password": "short"}, headers=h)
     assert short.status_code == 422 and short.json()["detail"][0]["loc"] == ["body", "password"]
     names = [u["username"] for u in client.get("/api/v1/lab/users").json()]
-    assert names == ["boss", "fit2"]
+    assert names == [n("boss"), n("fit2")]
     assert login(TestClient(client.app), "fit2", "longenough1").status_code == 200

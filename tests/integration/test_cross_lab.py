@@ -26,8 +26,7 @@ from fastapi import routing as fastapi_routing
 from fastapi.testclient import TestClient
 from sqlalchemy import select
 
-from app.core.db import Base, get_engine, reset_engine, session_scope
-from app.core.models_registry import import_all_models
+from app.core.db import session_scope
 from app.core.security import UNSAFE_METHODS
 from app.labs import service
 from app.labs.models import ApiKey
@@ -46,18 +45,16 @@ BODY_OVERRIDES: dict[tuple[str, str], dict[str, Any]] = {
     ("POST", "/api/v1/shafts/{shaft_id}/measurements"): {"points": POINTS, "source": "probe"},
     ("PATCH", "/api/v1/shafts/{shaft_id}"): {"notes": "changed by the other lab"},
     ("PATCH", "/api/v1/lab/users/{user_id}"): {"is_active": False},
+    ("POST", "/api/v1/machines/{machine_id}/calibrations"): {
+        "readings": [{"profile": {"points": POINTS, "length_in": 45.0, "mass_g": 65.0}, "cantilever_mm": 991.0,
+                      "measured_cpm": 250.0}]},
 }
 
 
 @pytest.fixture()
-def db(tmp_path, monkeypatch):
-    monkeypatch.setenv("DATABASE_URL", f"sqlite:///{tmp_path / 'cross.db'}")
-    monkeypatch.setenv("DATA_DIR", str(tmp_path))
-    reset_engine()
-    import_all_models()
-    Base.metadata.create_all(get_engine())
-    yield
-    reset_engine()
+def db(app_env):
+    """The migrated session database of tests/conftest.py (SQLite, and PostgreSQL under ``pg``)."""
+    return app_env
 
 
 # --- resources, created through the API the way a lab would ---------------------------------
@@ -68,11 +65,11 @@ class Lab:
 
     def __init__(self, client: TestClient, name: str):
         self.client = client
-        self.name = name
+        self.name = f"{name}-{secrets.token_hex(4)}"  # the session database is shared between tests
         with session_scope() as s:
-            lab = service.create_lab(s, name)
+            lab = service.create_lab(s, self.name)
             self.lab_id = lab.id
-            _, self.key = service.create_api_key(s, lab.id, "read,write,jobs", "admin", f"{name} admin")
+            _, self.key = service.create_api_key(s, lab.id, "read,write,jobs", "admin", f"{self.name} admin")
         self._ids: dict[str, int] = {}
 
     @property
@@ -111,6 +108,10 @@ def _user(lab: Lab) -> int:
                                           "role": "fitter"})["id"]
 
 
+def _machine(lab: Lab) -> int:
+    return lab.post("/api/v1/machines", {"name": f"{lab.name}-{MARK}-machine"})["id"]
+
+
 def _api_key(lab: Lab) -> int:
     return lab.post("/api/v1/lab/api-keys", {"name": f"{lab.name}-{MARK}-key", "scopes": ["read"]})["id"]
 
@@ -121,6 +122,7 @@ ID_FACTORIES: dict[str, Callable[[Lab], int]] = {
     "job_id": _job,
     "user_id": _user,
     "api_key_id": _api_key,
+    "machine_id": _machine,
 }
 
 
@@ -282,7 +284,7 @@ def test_lists_never_show_another_labs_data(db):
             continue
         status, detail = call(client, method, path, b.headers, None)
         assert status == 200, (path, status, detail)
-        assert f"lab-a-{MARK}" not in str(detail), f"GET {path} shows lab A's data to lab B"
+        assert f"{a.name}-{MARK}" not in str(detail), f"GET {path} shows lab A's data to lab B"
         own_status, own = call(client, method, path, a.headers, None)
         assert own_status == 200
         checked += 1

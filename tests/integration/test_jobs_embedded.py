@@ -7,7 +7,9 @@ from jobs_harness import (
     backend_context,
     scenario_cancel_queued_and_published_late,
     scenario_cancel_running,
+    scenario_chunk_time_limit,
     scenario_kill9_and_resume,
+    scenario_library_kinds,
     scenario_success_with_progress,
 )
 
@@ -41,3 +43,11 @@ def test_cancel_running_job_within_5_s(backend):
 
 def test_cancel_queued_job_and_late_worker(backend):
     scenario_cancel_queued_and_published_late(backend)
+
+
+def test_upload_analysis_reanalysis_and_sweep(backend):
+    scenario_library_kinds(backend)
+
+
+def test_chunk_over_its_time_limit_fails_the_job(backend):
+    scenario_chunk_time_limit(backend)

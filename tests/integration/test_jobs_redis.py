@@ -19,6 +19,7 @@ from jobs_harness import (
     scenario_cancel_queued_and_published_late,
     scenario_cancel_running,
     scenario_kill9_and_resume,
+    scenario_library_kinds,
     scenario_success_with_progress,
     wait_for,
 )
@@ -55,6 +56,10 @@ def test_cancel_running_job_within_5_s(backend):
 
 def test_cancel_queued_job_and_late_worker(backend):
     scenario_cancel_queued_and_published_late(backend)
+
+
+def test_upload_analysis_reanalysis_and_sweep(backend):
+    scenario_library_kinds(backend)
 
 
 class PrivateRedis:

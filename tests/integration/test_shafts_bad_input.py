@@ -153,6 +153,7 @@ def test_deeply_nested_json_is_422(api_client, lab_key, unchanged):
 JSON_CASES = {
     # name: (body, loc prefix that must appear)
     "missing_name": ({"length_in": 45, "mass_g": 65}, ["body", "name"]),
+    "blank_name": ({"name": "   ", "length_in": 45, "mass_g": 65}, ["body", "name"]),
     "negative_length": ({"name": "x", "length_in": -45, "mass_g": 65}, ["body", "length_in"]),
     "unknown_field": ({"name": "x", "length_in": 45, "mass_g": 65, "lenght_in": 45}, ["body", "lenght_in"]),
     "balance_point_off_shaft": ({"name": "x", "length_in": 45, "mass_g": 65, "balance_point_in": 50}, ["body"]),

@@ -19,11 +19,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import eigh
+from scipy.linalg import cho_factor, cho_solve, eigh
 
 from app.physics import beam
 from app.physics.profile import ProfileError
 from app.physics.units import CPM_PER_HZ, g_to_kg, mm_to_m
+
+_MODE_TOL = 1e-11
+_MAX_ITER = 300
 
 
 @dataclass(frozen=True)
@@ -98,6 +101,8 @@ class _ZoneSystem:
         self.keep = np.setdiff1d(np.arange(mesh.n_dof), dropped)
         self.m = m_full[np.ix_(self.keep, self.keep)]
         self.n_el = n_el
+        self._last = None
+        self.element_dofs = 2 * np.arange(n_el)[:, None] + np.arange(4)[None, :]
 
     def solve(self, ei_grid_nm2: np.ndarray, clamp_nm_per_rad: float | None):
         """Lowest eigenvalue (rad^2/s^2), d lambda / d EI_grid, d lambda / d k."""
@@ -107,17 +112,47 @@ class _ZoneSystem:
         if not self.rigid:
             k_full[self.theta_clamp, self.theta_clamp] += clamp_nm_per_rad
         k = k_full[np.ix_(self.keep, self.keep)]
-        lam, vec = eigh(k, self.m, driver="gvd")
+        lam, vec = self._lowest(k)
         z = np.zeros(2 * (self.n_el + 1))
-        z[self.keep] = vec[:, 0]
-        ze = np.stack([z[2 * e: 2 * e + 4] for e in range(self.n_el)])
+        z[self.keep] = vec
+        ze = z[self.element_dofs]
         qa = np.einsum("ei,eij,ej->e", ze, self.k_a, ze)
         qb = np.einsum("ei,eij,ej->e", ze, self.k_b, ze)
         d_nodes = np.zeros(self.n_el + 1)
         d_nodes[:-1] += qa
         d_nodes[1:] += qb
         d_k = 0.0 if self.rigid else float(z[self.theta_clamp] ** 2)
-        return float(lam[0]), d_nodes @ self.p_nodes, d_k
+        return lam, d_nodes @ self.p_nodes, d_k
+
+    def _lowest(self, k: np.ndarray):
+        """Lowest eigenpair of ``K z = lambda M z``, ``z^T M z = 1``.
+
+        Inverse iteration from the last solution (a fit moves EI a little between calls,
+        so a few steps suffice); the first mode of a cantilever with a tip mass is well
+        separated (``lambda_1 / lambda_2`` well under 1/10).  Falls back to a dense
+        ``eigh`` if it does not settle.
+        """
+        factor = cho_factor(k, lower=True, check_finite=False)
+        x = self._last
+        if x is None:
+            x = np.zeros(k.shape[0])
+            x[0::2] = 1.0
+        x = x / math.sqrt(x @ self.m @ x)
+        for _ in range(_MAX_ITER):
+            y = cho_solve(factor, self.m @ x, check_finite=False)
+            y /= math.sqrt(y @ self.m @ y)
+            if y[0] * x[0] < 0:
+                y = -y
+            done = np.max(np.abs(y - x)) < _MODE_TOL
+            x = y
+            if done:
+                break
+        else:
+            lam, vec = eigh(k, self.m, driver="gvd", check_finite=False)
+            self._last = vec[:, 0]
+            return float(lam[0]), vec[:, 0]
+        self._last = x
+        return float(x @ k @ x), x
 
 
 class ZonalModel:

@@ -24,7 +24,9 @@ with ``D2`` the second difference (a smoothness prior whose null space is a log-
 taper, i.e. an exponential EI), by Gauss-Newton / trust region with the exact Jacobian of
 :mod:`app.physics.fitting.forward`.  ``eps`` (1e-6) only keeps the problem regular when a
 single length is given.  ``alpha`` by the discrepancy principle: the largest ``alpha``
-(most regular profile) with ``chi^2 <= n`` readings, the expected misfit of pure noise.
+(most regular profile, from 1e6 down in half-decades) with ``chi^2 <= n`` readings, the
+expected misfit of pure noise, and, since the +-1 cpm reading error is bounded, every
+reading reproduced within that bound.
 
 Uncertainty: the Gauss-Newton posterior covariance ``C = (J^T J + alpha D2^T D2 + eps I)^-1``
 of ``c`` (Gaussian noise ``sigma``, the smoothness prior with the chosen ``alpha``), and the
@@ -175,7 +177,8 @@ def estimate_profile(readings, *, length_mm: float, mass_kg: float, balance_poin
                      machine: MachineModel | None = None, clamp_diameter_mm: float | None = None,
                      sigma_cpm: float = DEFAULT_SIGMA_CPM, spacing_mm: float = 50.0,
                      alpha: float | None = None,
-                     curvature_prior_sd_per_m2: float = DEFAULT_CURVATURE_PRIOR_SD_PER_M2) -> InverseResult:
+                     curvature_prior_sd_per_m2: float = DEFAULT_CURVATURE_PRIOR_SD_PER_M2,
+                     noise_bound_cpm: float | None = 1.0) -> InverseResult:
     """Estimate a smooth EI profile from zonal frequencies, mass and length.
 
     Parameters
@@ -196,6 +199,11 @@ def estimate_profile(readings, *, length_mm: float, mass_kg: float, balance_poin
         Control-point spacing (mm).
     alpha : float, optional
         Fixed regularisation weight; None chooses it by the discrepancy principle.
+    curvature_prior_sd_per_m2 : float
+        Prior spread of ``d^2 ln EI / dx^2`` (1/m^2) for the uncertainty band.
+    noise_bound_cpm : float or None
+        Known bound of the reading error (cpm), +-1 cpm by default; the chosen profile
+        must reproduce every reading within it.  None: chi^2 only.
 
     Returns
     -------
@@ -250,19 +258,22 @@ def estimate_profile(readings, *, length_mm: float, mass_kg: float, balance_poin
         chi2 = float(np.sum(fit.fun[:n] ** 2))
         return fit.x, chi2
 
+    def max_resid(c):
+        return float(np.max(np.abs(forward(c)[0] - meas)))
+
     # A flat profile scaled to the longest reading is a start inside the basin.
     c = _start(model, meas, m)
     if alpha is not None:
         if not (math.isfinite(alpha) and alpha > 0):
             raise InverseError("alpha", f"must be a finite number > 0, got {alpha!r}")
         c, chi2 = solve(alpha, c)
-        chosen, met = float(alpha), chi2 <= n
+        chosen, met = float(alpha), _consistent(chi2, max_resid(c), n, noise_bound_cpm)
     else:
         chosen, met, chi2 = None, False, math.inf
         for a in _ALPHAS:
             c_try, chi2_try = solve(a, c)
             c = c_try
-            if chi2_try <= n:
+            if _consistent(chi2_try, max_resid(c_try), n, noise_bound_cpm):
                 chosen, chi2, met = float(a), chi2_try, True
                 break
             chosen, chi2 = float(a), chi2_try
@@ -291,6 +302,12 @@ def estimate_profile(readings, *, length_mm: float, mass_kg: float, balance_poin
         sigma_cpm=float(sigma_cpm), readings=readings, fitted_cpm=cpm_fit, check_cpm=check, measured_cpm=meas,
         discrepancy_met=bool(met), profile=profile,
     )
+
+
+def _consistent(chi2: float, max_residual_cpm: float, n: int, noise_bound_cpm: float | None) -> bool:
+    """Discrepancy rule: misfit no larger than noise (chi^2 <= n) and, for bounded noise,
+    every reading reproduced within the bound (a profile outside it cannot be the truth)."""
+    return chi2 <= n and (noise_bound_cpm is None or max_residual_cpm <= noise_bound_cpm)
 
 
 def _start(model: ZonalModel, meas: np.ndarray, m: int) -> np.ndarray:

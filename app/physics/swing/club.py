@@ -166,7 +166,20 @@ def build_club(profile: EIProfile, head: ClubHead, *, n_modes: int = 2, grip_fro
     le = mesh.le_m
     k_fe = beam.assemble(beam.element_stiffness(ei1, le, ei2))
     m_fe = beam.assemble(beam.element_mass(r1, le, r2))
+    # The head as a rigid tip body in the basis problem (tip DOFs w0, theta0 = dw/dx): mass M at
+    # offset d1 beyond the tip and d_perp off the axis, plus its rotary inertia, averaged over the
+    # two bending planes.  This makes the clamped modes carry the head's rotation, so a few of
+    # them converge (tests/unit/test_swing.py); the swing itself uses the exact head.
+    ax0 = head_address_axes_in_club(head)
+    rot0 = np.column_stack([ax0["toe"], ax0["vertical"], ax0["forward"]])
+    i_c = rot0 @ head.inertia_kg_m2 @ rot0.T
+    d1 = units.mm_to_m(cg_beyond_tip_mm)
+    d_perp2 = 0.5 * (units.mm_to_m(head.cg_behind_shaft_mm) ** 2 + units.mm_to_m(head.cg_toe_of_shaft_mm) ** 2)
+    i_rot = 0.5 * (i_c[1, 1] + i_c[2, 2]) + head.mass_kg * (d1**2 + d_perp2)
     m_fe[0, 0] += head.mass_kg
+    m_fe[0, 1] -= head.mass_kg * d1
+    m_fe[1, 0] -= head.mass_kg * d1
+    m_fe[1, 1] += i_rot
     free = slice(0, mesh.n_dof - 2)  # clamp at the last node (hands side)
     kf, mf = k_fe[free, free], m_fe[free, free]
     m = n_modes

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from app.physics import units
+from app.physics.swing import kernel
 from app.physics.swing.club import ClubModel
 
 GRAVITY_M_S2 = 9.80665
@@ -89,7 +90,10 @@ class RobotSwing:
     downswing_time_s : float
         Tempo ``T``: time from the top to the arm's impact position (prescribed drive).
     arm_rate_rad_s : float
-        Prescribed arm angular rate reached at ``T``; tuned for head speed.
+        Peak prescribed arm angular rate; tuned for head speed.
+    arm_peak_fraction, arm_end_rate_fraction : float
+        The arm rate peaks at this fraction of ``T`` and has fallen to this fraction of its peak
+        at ``T`` (:func:`arm_rate_shape`).
     arm_end_deg : float
         Arm angle at ``T`` (0 = pointing straight down the plane).
     arm_length_m, arm_inertia_kg_m2 : float
@@ -101,6 +105,11 @@ class RobotSwing:
         Club angle behind the arm at the top (the hinge is locked there until release).
     wrist_release_s : float
         When the wrist hinge unlocks.
+    wrist_hold_stiffness_nm_per_rad, wrist_hold_damping_nms_per_rad : float
+        Before release the wrist holds the cock rigidly (None), or, like a golfer's wrists, through a
+        spring and damper toward the cock angle (prescribed drive).
+    wrist_release_ramp_s : float
+        With the spring hold: the hold torque fades to zero over this time from ``wrist_release_s``.
     roll_open_deg : float
         Wrist roll at the top, face open (prescribed drive; moments drive: locked there until
         ``roll_release_s``).
@@ -122,18 +131,23 @@ class RobotSwing:
 
     drive: str = "prescribed"
     downswing_time_s: float = 0.28
-    arm_rate_rad_s: float = 9.0
+    arm_rate_rad_s: float = 17.0
     arm_end_deg: float = 0.0
+    arm_peak_fraction: float = 0.5
+    arm_end_rate_fraction: float = 1.0
     arm_length_m: float = 0.62
     arm_inertia_kg_m2: float = 1.15
     plane_angle_deg: float | None = None
     wrist_cock_deg: float = 90.0
-    wrist_release_s: float = 0.10
+    wrist_release_s: float = 0.14
+    wrist_hold_stiffness_nm_per_rad: float | None = 80.0
+    wrist_hold_damping_nms_per_rad: float = 0.0
+    wrist_release_ramp_s: float = 0.1
     roll_open_deg: float = 45.0
     arm_moment_nm: tuple = ((0.0, 1.0), (0.4, 1.0))
-    wrist_moment_nm: tuple = ((0.0, 0.0), (0.4, 0.0))
+    wrist_moment_nm: tuple = ((0.0, 0.25), (0.4, 0.25))
     roll_moment_nm: tuple = ((0.0, 0.0), (0.4, 0.0))
-    moment_scale: float = 150.0
+    moment_scale: float = 200.0
     roll_release_s: float = 10.0
     damping_ratio: float = 0.01
     gravity: bool = True
@@ -147,6 +161,10 @@ class RobotSwing:
         _req(_fin(self.arm_rate_rad_s) and 0.5 <= self.arm_rate_rad_s <= 40.0,
              "arm_rate_rad_s", "must be 0.5-40 rad/s")
         _req(_fin(self.arm_end_deg) and abs(self.arm_end_deg) <= 60.0, "arm_end_deg", "must be within +-60 deg")
+        _req(_fin(self.arm_peak_fraction) and 0.2 <= self.arm_peak_fraction <= 0.95,
+             "arm_peak_fraction", "must be 0.2-0.95")
+        _req(_fin(self.arm_end_rate_fraction) and 0.0 <= self.arm_end_rate_fraction <= 1.0,
+             "arm_end_rate_fraction", "must be 0-1")
         _req(_fin(self.arm_length_m) and 0.3 <= self.arm_length_m <= 1.2, "arm_length_m", "must be 0.3-1.2 m")
         _req(_fin(self.arm_inertia_kg_m2) and 0.0 <= self.arm_inertia_kg_m2 <= 20.0,
              "arm_inertia_kg_m2", "must be 0-20 kg m^2")
@@ -156,6 +174,13 @@ class RobotSwing:
         _req(_fin(self.wrist_cock_deg) and 0.0 <= self.wrist_cock_deg <= 150.0,
              "wrist_cock_deg", "must be 0-150 deg")
         _req(_fin(self.wrist_release_s) and self.wrist_release_s >= 0.0, "wrist_release_s", "must be >= 0 s")
+        if self.wrist_hold_stiffness_nm_per_rad is not None:
+            _req(_fin(self.wrist_hold_stiffness_nm_per_rad) and 0.0 < self.wrist_hold_stiffness_nm_per_rad <= 1e5,
+                 "wrist_hold_stiffness_nm_per_rad", "must be None or 0-1e5 N m/rad")
+        _req(_fin(self.wrist_release_ramp_s) and 0.0 <= self.wrist_release_ramp_s <= 0.3,
+             "wrist_release_ramp_s", "must be 0-0.3 s")
+        _req(_fin(self.wrist_hold_damping_nms_per_rad) and 0.0 <= self.wrist_hold_damping_nms_per_rad <= 1e3,
+             "wrist_hold_damping_nms_per_rad", "must be 0-1000 N m s/rad")
         _req(_fin(self.roll_open_deg) and abs(self.roll_open_deg) <= 120.0,
              "roll_open_deg", "must be within +-120 deg")
         for name in ("arm_moment_nm", "wrist_moment_nm", "roll_moment_nm"):
@@ -170,8 +195,9 @@ class RobotSwing:
 
     @property
     def arm_top_rad(self) -> float:
-        """Arm angle at the top for the prescribed drive: the smooth step sweeps ``rate T / 2``."""
-        return math.radians(self.arm_end_deg) - 0.5 * self.arm_rate_rad_s * self.downswing_time_s
+        """Arm angle at the top for the prescribed drive, so that it reaches ``arm_end_deg`` at ``T``."""
+        sweep = arm_rate_shape(1.0, self.arm_peak_fraction, self.arm_end_rate_fraction)[1]
+        return math.radians(self.arm_end_deg) - self.arm_rate_rad_s * self.downswing_time_s * sweep
 
     def initial_angles(self) -> tuple[float, float, float]:
         """``(phi, beta, gamma)`` at the top of the swing, rad."""
@@ -188,6 +214,30 @@ class RobotSwing:
         return d
 
 
+def arm_rate_shape(u: float, u_peak: float, end_fraction: float) -> tuple[float, float, float]:
+    """Shape of the prescribed arm rate against ``u = t / T``: value, integral from 0, derivative.
+
+    Rises as a half cosine from rest to 1 at ``u_peak``, falls as a half cosine to ``end_fraction``
+    at ``u = 1`` and holds it after: the arm slows before impact as a golfer's and a robot's do,
+    which is what hands the energy to the released club.
+    """
+    up, r = u_peak, end_fraction
+    if u <= 0.0:
+        return 0.0, 0.0, 0.0
+    if u <= up:
+        a = math.pi * u / up
+        return 0.5 * (1.0 - math.cos(a)), 0.5 * (u - up / math.pi * math.sin(a)), 0.5 * math.pi / up * math.sin(a)
+    b_up = 0.5 * up
+    w = 1.0 - up
+    if u <= 1.0:
+        a = math.pi * (u - up) / w
+        return (r + (1.0 - r) * 0.5 * (1.0 + math.cos(a)),
+                b_up + r * (u - up) + (1.0 - r) * 0.5 * ((u - up) + w / math.pi * math.sin(a)),
+                -(1.0 - r) * 0.5 * math.pi / w * math.sin(a))
+    b_one = b_up + r * w + (1.0 - r) * 0.5 * w
+    return r, b_one + r * (u - 1.0), 0.0
+
+
 class _Drive:
     """Per-joint drive at time t: prescribed ``(q, qd, qdd)`` or ``None`` plus a torque."""
 
@@ -195,22 +245,29 @@ class _Drive:
         self.s = swing
         self.q0 = swing.initial_angles()
 
-    def joints(self, t: float):
-        """Returns three entries, each ``("p", q, qd, qdd)`` or ``("f", torque)``."""
+    def joints(self, t: float, q=None, qd=None):
+        """Returns three entries, each ``("p", q, qd, qdd)`` or ``("f", torque)``.
+
+        ``q, qd`` are needed only for a spring-damper wrist hold (``wrist_hold_stiffness_nm_per_rad``).
+        """
         s = self.s
         phi0, beta0, gamma0 = self.q0
         out = []
         if s.drive == "prescribed":
             big_t = s.downswing_time_s
             u = t / big_t
-            if u <= 1.0:
-                # phi = phi0 + Omega T (u^3 - u^4/2): rate Omega (3u^2 - 2u^3).
-                out.append(("p", phi0 + s.arm_rate_rad_s * big_t * (u**3 - 0.5 * u**4),
-                            s.arm_rate_rad_s * u * u * (3.0 - 2.0 * u),
-                            s.arm_rate_rad_s * 6.0 * u * (1.0 - u) / big_t))
+            b, bint, bd = arm_rate_shape(u, s.arm_peak_fraction, s.arm_end_rate_fraction)
+            out.append(("p", phi0 + s.arm_rate_rad_s * big_t * bint, s.arm_rate_rad_s * b,
+                        s.arm_rate_rad_s * bd / big_t))
+            if s.wrist_hold_stiffness_nm_per_rad is None:
+                out.append(("p", beta0, 0.0, 0.0) if t < s.wrist_release_s else ("f", 0.0))
             else:
-                out.append(("p", phi0 + s.arm_rate_rad_s * big_t * (0.5 + (u - 1.0)), s.arm_rate_rad_s, 0.0))
-            out.append(("p", beta0, 0.0, 0.0) if t < s.wrist_release_s else ("f", 0.0))
+                # The hold fades out over the release ramp instead of letting go at once.
+                ramp = s.wrist_release_ramp_s
+                fade = 1.0 - (_smoothstep((t - s.wrist_release_s) / ramp)[0] if ramp > 0.0
+                              else float(t >= s.wrist_release_s))
+                out.append(("f", -fade * (s.wrist_hold_stiffness_nm_per_rad * (q[1] - beta0)
+                                          + s.wrist_hold_damping_nms_per_rad * qd[1])))
             h, hd, hdd = _smoothstep(u)
             out.append(("p", gamma0 * (1.0 - h), -gamma0 * hd / big_t, -gamma0 * hdd / big_t**2))
         else:
@@ -219,6 +276,18 @@ class _Drive:
             out.append(("p", beta0, 0.0, 0.0) if t < s.wrist_release_s else ("f", k * _curve(s.wrist_moment_nm, t)))
             out.append(("p", gamma0, 0.0, 0.0) if t < s.roll_release_s else ("f", k * _curve(s.roll_moment_nm, t)))
         return out
+
+
+def _cross(a, b) -> np.ndarray:
+    """Cross product of two 3-vectors (np.cross costs ~40 us on this size)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def _skew(a) -> np.ndarray:
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+_SKEW_E1_T = _skew((1.0, 0.0, 0.0)).T
 
 
 def _rot_z(a: float) -> np.ndarray:
@@ -245,8 +314,9 @@ class SwingSystem:
         a = math.radians(plane_angle_deg)
         c1 = np.array([0.0, -math.cos(a), -math.sin(a)])
         c2 = np.array([1.0, 0.0, 0.0])
-        self.r_plane = np.column_stack([c1, c2, np.cross(c1, c2)])
+        self.r_plane = np.column_stack([c1, c2, _cross(c1, c2)])
         self.la = swing.arm_length_m
+        self._z_plane = (self.r_plane.T @ np.array([0.0, 0.0, -1.0])) * (GRAVITY_M_S2 if swing.gravity else 0.0)
         self.mass = club.point_mass_kg
         self.g = GRAVITY_M_S2 if swing.gravity else 0.0
         # Stiffness and damping of the elastic coordinates.
@@ -262,7 +332,7 @@ class SwingSystem:
             d[m:2 * m, m:2 * m] = np.diag(2 * zeta * w)
             e1 = np.array([1.0, 0.0, 0.0])
             head = slice(-club.n_head_points, None)
-            i_twist = float(np.sum(self.mass[head] * np.sum(np.cross(e1, club.rho0[head]) ** 2, axis=1)))
+            i_twist = float(np.sum(self.mass[head] * np.sum((club.rho0[head] @ _SKEW_E1_T) ** 2, axis=1)))
             d[-1, -1] = 2 * zeta * math.sqrt(club.k_twist_nm_per_rad * i_twist)
         self.k_el = k
         self.d_el = d
@@ -308,8 +378,25 @@ class SwingSystem:
 
     # ---- dynamics ---------------------------------------------------------------------------
 
-    def mass_and_force(self, q, qd, t):
-        """Mass matrix M(q), generalised force F(q, q', t) without the drive torques."""
+    def gravity_in_club(self, q) -> np.ndarray:
+        """Gravity in club coordinates, m/s^2."""
+        th, gamma = q[0] + q[1], q[2]
+        zp = self._z_plane
+        x = math.cos(th) * zp[0] + math.sin(th) * zp[1]
+        y = -math.sin(th) * zp[0] + math.cos(th) * zp[1]
+        z = zp[2]
+        cg_, sg = math.cos(gamma), math.sin(gamma)
+        return np.array([x, cg_ * y + sg * z, -sg * y + cg_ * z])
+
+    def mass_and_force(self, q, qd, t=0.0):
+        """Mass matrix M(q), generalised force F(q, q') without the drive torques (compiled)."""
+        c = self.club
+        return kernel.mass_and_force(q, qd, self.la, self.swing.arm_inertia_kg_m2, self.gravity_in_club(q),
+                                     self.mass, c.rho0, c.phi, c.rot2, c.rot3, c.g_fore, c.twist,
+                                     self.k_el, self.d_el)
+
+    def mass_and_force_reference(self, q, qd, t=0.0):
+        """The same as :meth:`mass_and_force` in numpy (the readable reference; tests compare them)."""
         n, ne, m = self.n, self.ne, self.m
         phi, beta, gamma = q[0], q[1], q[2]
         phid, betad, gammad = qd[0], qd[1], qd[2]
@@ -327,59 +414,52 @@ class SwingSystem:
 
         p = rho.shape[0]
         jac = np.empty((p, 3, n))
-        c3x = np.cross(c3, rho)
+        # a x rho for a fixed a is rho @ [a]x^T: one matmul instead of np.cross over the points.
+        c3x = rho @ _skew(c3).T
         jac[:, :, 0] = a_perp + c3x
         jac[:, :, 1] = c3x
-        jac[:, :, 2] = np.cross(e1, rho)
+        jac[:, :, 2] = rho @ _SKEW_E1_T
+        sk_om = _skew(om)
+        omd = gammad * (phid + betad) * _cross(c3, e1)
+        # Acceleration at q'' = 0: hinge centripetal, Euler, centripetal and Coriolis terms.
+        acc = rho @ (_skew(omd) + sk_om @ sk_om).T
+        acc += (-self.la * phid * phid) * a_dir
         if ne:
             jac[:, :, 3:] = ejac
             rhod = ejac @ xid
-        else:
-            rhod = np.zeros_like(rho)
-        # Acceleration at q'' = 0.
-        omd = gammad * (phid + betad) * np.cross(c3, e1)
-        acc = (-self.la * phid * phid) * a_dir + np.cross(omd, rho) + np.cross(om, np.cross(om, rho)) \
-            + 2.0 * np.cross(om, rhod)
-        if ne:
+            acc += rhod @ (2.0 * sk_om).T
             # Foreshortening: w'' at q'' = 0 is eta'^T G eta' in each plane.
             gf = self.club.g_fore
             acc[:, 0] -= (gf @ xid[:m]) @ xid[:m] + (gf @ xid[m:2 * m]) @ xid[m:2 * m]
-        mj = jac * self.mass[:, None, None]
-        big_m = np.einsum("pki,pkj->ij", mj, jac)
+        mj = (jac * self.mass[:, None, None]).reshape(3 * p, n)
+        big_m = mj.T @ jac.reshape(3 * p, n)
         big_m[0, 0] += self.swing.arm_inertia_kg_m2
-        force = np.einsum("pki,pk->i", mj, grav[None, :] - acc)
+        force = mj.T @ (grav[None, :] - acc).reshape(3 * p)
         if ne:
             force[3:] -= self.k_el @ xi + self.d_el @ xid
         return big_m, force
 
     def accelerations(self, t, q, qd):
-        """Joint accelerations and the drive torques, with prescribed joints imposed.
+        """Joint accelerations and the joint torques, with prescribed joints imposed.
 
-        ``q`` and ``qd`` are overwritten in place for prescribed joints.
+        ``q`` and ``qd`` are overwritten in place for prescribed joints.  The returned torques are
+        the applied moments of free joints and the constraint torques of prescribed ones.
         """
-        joints = self.drive.joints(t)
-        presc = []
-        qdd_p = []
+        joints = self.drive.joints(t, q, qd)
+        presc = np.zeros(self.n, dtype=np.bool_)
+        qdd_p = np.zeros(self.n)
         tau = np.zeros(self.n)
         for i, j in enumerate(joints):
             if j[0] == "p":
                 q[i], qd[i] = j[1], j[2]
-                presc.append(i)
-                qdd_p.append(j[3])
+                presc[i] = True
+                qdd_p[i] = j[3]
             else:
                 tau[i] = j[1]
-        big_m, force = self.mass_and_force(q, qd, t)
-        force += tau
-        free = [i for i in range(self.n) if i not in presc]
-        qdd = np.zeros(self.n)
-        qdd[presc] = qdd_p
-        rhs = force[free] - big_m[np.ix_(free, presc)] @ np.array(qdd_p) if presc else force[free]
-        qdd[free] = np.linalg.solve(big_m[np.ix_(free, free)], rhs)
-        # Torque each prescribed joint must supply.
-        tau_p = big_m[presc] @ qdd - force[presc] if presc else np.zeros(0)
-        tau_all = tau.copy()
-        tau_all[presc] = tau_p
-        return qdd, tau_all
+        c = self.club
+        return kernel.accelerations(q, qd, self.la, self.swing.arm_inertia_kg_m2, self.gravity_in_club(q),
+                                    self.mass, c.rho0, c.phi, c.rot2, c.rot3, c.g_fore, c.twist, self.k_el,
+                                    self.d_el, presc, qdd_p, tau)
 
     def energy(self, q, qd) -> dict:
         """Kinetic, elastic and gravitational energy, J (arm gravity taken as balanced)."""
@@ -395,6 +475,12 @@ class SwingSystem:
                 "total_j": float(kin + elastic + grav)}
 
     # ---- head-fixed points ------------------------------------------------------------------
+
+    def face_centre_x(self, q) -> float:
+        """World x of the face centre (compiled; the impact event's coordinate), m."""
+        c = self.club
+        return kernel.face_centre_x(q, self.r_plane, self.hub, self.la, c.flexible_length_m, c.tip_phi,
+                                    c.tip_slope, c.g_fore[-1], c.face_centre_c)
 
     def head_state(self, q, qd):
         """World position/velocity of the head CG and face centre, face normal, head angular velocity."""
@@ -419,16 +505,16 @@ class SwingSystem:
             theta_d = np.array([xid[-1], -club.tip_slope @ e3d, club.tip_slope @ e2d])
 
         def point(d):
-            r_c = tip + d + np.cross(theta, d)
-            v_c = tip_d + np.cross(theta_d, d)
+            r_c = tip + d + _cross(theta, d)
+            v_c = tip_d + _cross(theta_d, d)
             r_w = rot @ r_c
-            return hinge + r_w, hinge_v + np.cross(om_w, r_w) + rot @ v_c
+            return hinge + r_w, hinge_v + _cross(om_w, r_w) + rot @ v_c
 
         cg, cg_v = point(club.head_cg_c)
         fc, fc_v = point(club.face_centre_c)
-        normal = rot @ (club.face_normal_c + np.cross(theta, club.face_normal_c))
+        normal = rot @ (club.face_normal_c + _cross(theta, club.face_normal_c))
         normal /= np.linalg.norm(normal)
-        up = rot @ (club.face_up_c + np.cross(theta, club.face_up_c))
+        up = rot @ (club.face_up_c + _cross(theta, club.face_up_c))
         return {"cg_m": cg, "cg_v_m_s": cg_v, "face_centre_m": fc, "face_centre_v_m_s": fc_v,
                 "normal": normal, "face_up": up, "head_omega_rad_s": om_w + rot @ theta_d}
 
@@ -551,25 +637,22 @@ class SwingRun:
 
 
 def _rk4(sys_: SwingSystem, t, q, qd, h):
-    n = sys_.n
-
-    def f(tt, qq, vv):
-        qq = qq.copy()
-        vv = vv.copy()
-        acc, tau = sys_.accelerations(tt, qq, vv)
-        return vv, acc, tau, qq
-
-    v1, a1, tau1, q1p = f(t, q, qd)
-    v2, a2, _, _ = f(t + 0.5 * h, q1p + 0.5 * h * v1, v1 + 0.5 * h * a1)
-    v3, a3, _, _ = f(t + 0.5 * h, q1p + 0.5 * h * v2, v1 + 0.5 * h * a2)
-    v4, a4, _, _ = f(t + h, q1p + h * v3, v1 + h * a3)
-    q_new = q1p + h / 6.0 * (v1 + 2 * v2 + 2 * v3 + v4)
-    qd_new = v1 + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
-    # Re-impose prescribed joints exactly at the end of the step.
-    for i, j in enumerate(sys_.drive.joints(t + h)):
+    """One classical Runge-Kutta step; prescribed joints follow their functions exactly."""
+    acc = sys_.accelerations
+    q1, v1 = q.copy(), qd.copy()
+    a1, tau1 = acc(t, q1, v1)  # imposes the prescribed joints on q1, v1
+    hh = 0.5 * h
+    q2, v2 = q1 + hh * v1, v1 + hh * a1
+    a2, _ = acc(t + hh, q2, v2)
+    q3, v3 = q1 + hh * v2, v1 + hh * a2
+    a3, _ = acc(t + hh, q3, v3)
+    q4, v4 = q1 + h * v3, v1 + h * a3
+    a4, _ = acc(t + h, q4, v4)
+    q_new = q1 + h / 6.0 * (v1 + 2.0 * v2 + 2.0 * v3 + v4)
+    qd_new = v1 + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    for i, j in enumerate(sys_.drive.joints(t + h, q_new, qd_new)):
         if j[0] == "p":
             q_new[i], qd_new[i] = j[1], j[2]
-    del n
     return q_new, qd_new, tau1, v1
 
 
@@ -631,7 +714,7 @@ def initial_state(sys_: SwingSystem, swing: RobotSwing) -> tuple[np.ndarray, np.
     q = np.zeros(sys_.n)
     q[:3] = swing.initial_angles()
     qd = np.zeros(sys_.n)
-    for i, j in enumerate(sys_.drive.joints(0.0)):
+    for i, j in enumerate(sys_.drive.joints(0.0, q, qd)):
         if j[0] == "p":
             q[i], qd[i] = j[1], j[2]
     return q, qd
@@ -676,7 +759,7 @@ def run_swing(club: ClubModel, swing: RobotSwing, plane_angle_deg: float, *, rec
     e0 = sys_.energy(q, qd)["total_j"] if record_energy else 0.0
     steps = 0
     release = swing.wrist_release_s
-    x_prev = sys_.head_state(q, qd)["face_centre_m"][0]
+    x_prev = sys_.face_centre_x(q)
     while t < t_stop - 1e-12:
         step = min(h, t_stop - t)
         if t < release < t + step - 1e-12:
@@ -696,7 +779,7 @@ def run_swing(club: ClubModel, swing: RobotSwing, plane_angle_deg: float, *, rec
                 hist.energy_j.append(sys_.energy(q, qd)["total_j"] - e0)
                 hist.drive_work_j.append(work)
                 hist.damping_work_j.append(damp_work)
-        x_new = sys_.head_state(q_new, qd_new)["face_centre_m"][0]
+        x_new = sys_.face_centre_x(q_new)
         club_angle = q_new[0] + q_new[1]
         if stop_at_impact and x_prev < 0.0 <= x_new and club_angle > -0.5 * math.pi:
             t_hit, q_hit, qd_hit = _refine_impact(sys_, t, q, qd, step, x_prev, x_new)
@@ -726,7 +809,7 @@ def _refine_impact(sys_, t, q, qd, h, x0, x1):
     best = None
     for _ in range(4):
         qn, qdn, _, _ = _rk4(sys_, t, q, qd, tau)
-        fx = sys_.head_state(qn, qdn)["face_centre_m"][0]
+        fx = sys_.face_centre_x(qn)
         best = (t + tau, qn, qdn)
         if abs(fx) < 1e-7:
             break

@@ -2,9 +2,9 @@
 // is unfinished (one request per interval, whatever the number of jobs); a job's own page
 // follows its Server-Sent Events stream.
 
-import { jobs as jobsApi, newIdempotencyKey, shafts as shaftsApi } from "../api.js";
+import { jobs as jobsApi, newIdempotencyKey, shafts as shaftsApi, studies } from "../api.js";
 import { emptyState, errorPanel, formatDate, h, hashQuery, replaceChildren } from "../dom.js";
-import { toSI, unit } from "../units.js";
+import { fromApi, show, toSI, unit } from "../units.js";
 
 export const FINAL_STATES = new Set(["succeeded", "failed", "cancelled"]);
 const POLL_MS = 1000;
@@ -59,6 +59,27 @@ const KIND_FORMS = {
       return params;
     },
   },
+  study: {
+    label: "Optimisation study (thesis tube, robot swing)",
+    fields: () => [
+      { name: "name", label: "Name", value: "backspin study" },
+      { name: "objective", label: "Objective", type: "select",
+        options: [["backspin_rpm", "Least backspin"], ["carry_yd", "Most carry"], ["ball_speed_mph", "Most ball speed"],
+          ["launch_window_deg", "Launch in the window"], ["mass_g", "Least mass"]] },
+      { name: "head_speed", label: `Head speed (${unit("speed")})`, value: String(Number(show("speed", fromApi.mph(120)).toFixed(1))) },
+      { name: "n_trials", label: "Trials", value: "50" },
+      { name: "lanes", label: "Lanes (parallel jobs)", value: "1" },
+      { name: "trials_per_chunk", label: "Trials per chunk", value: "5" },
+    ],
+    params: (values) => ({
+      name: values.name, objectives: [{ name: values.objective }],
+      swings: [{ head_speed_mph: toSI("speed", Number(values.head_speed)) / fromApi.mph(1) }],
+      n_trials: Number(values.n_trials), lanes: Number(values.lanes), trials_per_chunk: Number(values.trials_per_chunk),
+    }),
+    // Studies have their own endpoint; its lane jobs then show in the list like any job.
+    submit: (params, key) => studies.create(params, key),
+    href: (study) => `#/studies/${study.id}`,
+  },
   reanalysis: {
     label: "Re-analyse the whole library",
     fields: () => [],
@@ -100,9 +121,11 @@ function newJobForm(onStarted) {
     const spec = KIND_FORMS[kindSelect.value];
     const elements = [];
     for (const field of spec.fields()) {
-      const input = field.type === "shaft"
-        ? await shaftSelect(`job-${field.name}`)
-        : h("input", { id: `job-${field.name}`, placeholder: field.placeholder, value: field.value ?? "" });
+      let input;
+      if (field.type === "shaft") input = await shaftSelect(`job-${field.name}`);
+      else if (field.type === "select") {
+        input = h("select", { id: `job-${field.name}` }, field.options.map(([v, label]) => h("option", { value: v }, label)));
+      } else input = h("input", { id: `job-${field.name}`, placeholder: field.placeholder, value: field.value ?? "" });
       inputs[field.name] = input;
       elements.push(h("label", { class: "field" }, field.label, input));
     }
@@ -129,8 +152,12 @@ function newJobForm(onStarted) {
     }
     submit.disabled = true;
     try {
-      const job = await jobsApi.create(kindSelect.value, params, key);
+      const job = spec.submit ? await spec.submit(params, key) : await jobsApi.create(kindSelect.value, params, key);
       key = newIdempotencyKey();
+      if (spec.href) {
+        window.location.hash = spec.href(job);
+        return;
+      }
       replaceChildren(message, h("p", { class: "notice" }, `Job ${job.id} started.`));
       onStarted(job);
     } catch (err) {
@@ -190,7 +217,8 @@ export function render(container) {
       h("thead", {}, h("tr", {}, ["Job", "Kind", "State", "Progress", "Message", "Started", ""].map((t) => h("th", { scope: "col" }, t)))),
       h("tbody", {}, items.map((job) => h("tr", { dataset: { jobId: job.id, state: job.state } },
         h("td", {}, h("a", { href: `#/jobs/${job.id}` }, `#${job.id}`)),
-        h("td", {}, job.kind),
+        h("td", {}, job.kind === "optimisation" && job.params?.study_id
+          ? h("a", { href: `#/studies/${job.params.study_id}` }, `optimisation (study #${job.params.study_id})`) : job.kind),
         h("td", {}, stateBadge(job.state)),
         h("td", {}, progressBar(job)),
         h("td", {}, job.error ? h("span", { class: "field-error" }, job.error) : job.message || "—"),

@@ -2,7 +2,7 @@
 // history), the predicted zonal frequencies against the measured ones (thesis Figures 7 and 9),
 // and the buckling and static kickpoint tests with their kickpoints marked.
 
-import { shafts as shaftsApi } from "../api.js";
+import { jobs as jobsApi, newIdempotencyKey, shafts as shaftsApi } from "../api.js";
 import { modelProfile, PALETTE, plot } from "../charts.js";
 import { emptyState, errorPanel, formatDate, h, loading, replaceChildren } from "../dom.js";
 import { axisTitle, CPM_PER_HZ, fmt, fromApi, show, unit } from "../units.js";
@@ -130,7 +130,8 @@ function interpolate(xs, ys, x) {
 async function drawBuckling(buckling) {
   const xs = buckling.mode_shape?.x_m ?? [];
   const w = buckling.mode_shape?.w ?? [];
-  const peak = Math.max(...w.map(Math.abs)) || 1;
+  // Scaled so the largest deflection is +1, whichever sign the eigenvector came out with.
+  const peak = w.reduce((best, v) => (Math.abs(v) > Math.abs(best) ? v : best), 0) || 1;
   const norm = w.map((v) => v / peak);
   const kx = buckling.max_deflection_from_tip_m;
   await plot("buckling-chart", [
@@ -140,7 +141,7 @@ async function drawBuckling(buckling) {
       marker: { size: 12, color: PALETTE[3], symbol: "diamond" } },
   ], {
     xaxis: { title: { text: axisTitle("Distance from tip", "position") } },
-    yaxis: { title: { text: "Deflection (normalised, max = 1)" } },
+    yaxis: { title: { text: "Deflection (normalised, max = 1)" }, range: [Math.min(0, ...norm) - 0.05, 1.2] },
   });
 }
 
@@ -258,15 +259,61 @@ export function render(container, [shaftId]) {
     await renderAnalysis(holder, suite, latest);
   }
 
+  // The analysis endpoint computes the rigid clamp only; spring-clamp predictions come from a
+  // one-point sweep job with the fitter's clamp stiffness (app/jobs/kinds.py, "sweep").
+  async function springClampZonal(stiffness, onProgress) {
+    const job = await jobsApi.create("sweep", { shaft_id: Number(shaftId), clamp_stiffness_nm_per_rad: [stiffness] },
+      newIdempotencyKey());
+    let current = job;
+    while (!["succeeded", "failed", "cancelled"].includes(current.state)) {
+      if (stopped) return null;
+      onProgress(current);
+      await new Promise((resolve) => { pollTimer = setTimeout(resolve, 500); });
+      current = await jobsApi.get(job.id);
+    }
+    if (current.state !== "succeeded") throw new Error(`the spring-clamp job ${current.state}: ${current.error ?? ""}`);
+    return current.result.points[0].zonal;
+  }
+
+  function springForm(suite, latest, holder) {
+    const stored = localStorage.getItem("shaftlab.clampStiffness") ?? "";
+    const input = h("input", { id: "clamp-stiffness", inputmode: "decimal", value: stored, placeholder: "e.g. 10000", size: 10 });
+    const status = h("span", { class: "muted", id: "spring-status", "aria-live": "polite" });
+    const button = h("button", { type: "submit", id: "spring-predict" }, "Predict with spring clamp");
+    const form = h("form", { class: "toolbar", id: "spring-form", novalidate: true },
+      h("label", { class: "field" }, "Clamp rotational stiffness (N·m/rad)", input), button, status);
+    form.addEventListener("submit", async (event) => {
+      event.preventDefault();
+      const k = Number(input.value.replace(",", "."));
+      if (!Number.isFinite(k) || k < 1 || k > 1e9) {
+        status.textContent = "Enter the clamp's stiffness between 1 and 1e9 N·m/rad (thesis Figure 8 measures it).";
+        return;
+      }
+      localStorage.setItem("shaftlab.clampStiffness", String(k));
+      button.disabled = true;
+      status.textContent = "Computing…";
+      try {
+        const zonal = await springClampZonal(k, (job) => { status.textContent = `Computing… (job ${job.id}: ${job.state})`; });
+        if (zonal) await renderAnalysis(holder, { ...suite, zonal_spring: zonal, spring_stiffness: k }, latest);
+      } catch (err) {
+        status.textContent = `Spring-clamp prediction failed: ${err.message}`;
+        button.disabled = false;
+      }
+    });
+    return form;
+  }
+
   async function renderAnalysis(holder, suite, latest) {
     const rows = frequencyRows(suite, latest.measured_frequencies);
     const measuredAny = rows.some((r) => r.measuredCpm !== null);
+    const springText = suite.spring_stiffness ? ` Spring clamp: ${suite.spring_stiffness.toLocaleString("en-US")} N·m/rad.` : "";
     replaceChildren(holder,
       h("div", { class: "panel" }, h("h2", {}, "Zonal frequencies"),
-        h("p", { class: "muted" }, measuredAny
-          ? "Predicted with a rigid and a spring clamp, against the lab's measured frequencies (thesis Figures 7 and 9)."
-          : "Predicted with a rigid clamp (and a spring clamp when configured). No measured frequencies were entered for this measurement."),
-        frequencyTable(rows),
+        h("p", { class: "muted" }, (measuredAny
+          ? "Predicted against the lab's measured frequencies, with the % error per zone (thesis Figures 7 and 9)."
+          : "No measured frequencies were entered for this measurement, so there is no error to show.") + springText),
+        springForm(suite, latest, holder),
+        h("div", { class: "table-wrap" }, frequencyTable(rows)),
         h("div", { id: "frequency-chart", class: "chart", role: "img", "aria-label": "Zonal frequencies chart" })),
       h("div", { class: "grid-2" },
         h("div", { class: "panel" }, h("h2", {}, "Buckling test"),

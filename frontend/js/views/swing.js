@@ -28,8 +28,9 @@ export function seriesM(obj, base) {
   return null;
 }
 
+// The time histories: ShotResult.to_dict()["history"] (app/physics/swing/shot.py).
 function swingPart(result) {
-  return result.swing ?? result.deflection ?? result;
+  return result.history ?? result.swing ?? result;
 }
 
 function timeS(swing) {
@@ -44,8 +45,8 @@ async function drawDeflection(runs) {
   runs.forEach((run, i) => {
     const swing = swingPart(run.result);
     const t = timeS(swing);
-    const leadLag = seriesM(swing, "lead_lag") ?? seriesM(swing, "lead_deflection");
-    const toeDown = seriesM(swing, "toe_down") ?? seriesM(swing, "droop");
+    const leadLag = seriesM(swing, "lead_deflection") ?? seriesM(swing, "lead_lag");
+    const toeDown = seriesM(swing, "toe_down_deflection") ?? seriesM(swing, "toe_down");
     if (!t) return;
     const dash = i === 0 ? "solid" : "dash";
     if (leadLag) traces.push({ x: show("time", t), y: show("deflection", leadLag), mode: "lines", name: `${run.shaft.name}: lead/lag`, line: { color: PALETTE[0], dash } });
@@ -84,18 +85,23 @@ async function drawTrajectory(runs) {
 }
 
 // Rows of the numbers table: label, getter (SI or plain), quantity for units.
+// impact: the head and shaft as the face meets the ball; launch: the ball's launch; flight: the
+// ball flight (ShotResult.to_dict() of app/physics/swing/shot.py).
 const NUMBER_ROWS = [
-  { label: "Head speed at impact", get: (r) => pick(r, ["impact", "head_speed_mph"], ["swing", "head_speed_at_impact_mph"]), api: "mph", q: "speed" },
-  { label: "Ball speed", get: (r) => r.impact?.ball_speed_mph, api: "mph", q: "speed" },
-  { label: "Launch angle", get: (r) => r.impact?.launch_deg, q: "angle" },
-  { label: "Direction", get: (r) => r.impact?.direction_deg, q: "angle" },
-  { label: "Spin", get: (r) => r.impact?.spin_rpm, plain: "rpm" },
-  { label: "Spin axis", get: (r) => r.impact?.spin_axis_deg, q: "angle" },
-  { label: "Dynamic loft", get: (r) => pick(r, ["impact", "dynamic_loft_deg"], ["swing", "dynamic_loft_deg"]), q: "angle" },
+  { label: "Head speed at impact", get: (r) => r.impact?.head_speed_mph, api: "mph", q: "speed", id: "head-speed" },
+  { label: "Dynamic loft", get: (r) => r.impact?.dynamic_loft_deg, q: "angle" },
+  { label: "Attack angle", get: (r) => r.impact?.attack_deg, q: "angle" },
+  { label: "Face to path", get: (r) => r.impact?.face_to_path_deg, q: "angle" },
+  { label: "Lead deflection at impact", get: (r) => r.impact?.lead_deflection_mm, api: "mm", q: "deflection" },
+  { label: "Toe-down at impact", get: (r) => r.impact?.toe_down_deflection_mm, api: "mm", q: "deflection" },
+  { label: "Ball speed", get: (r) => pick(r, ["launch", "ball_speed_mph"], ["impact", "ball_speed_mph"]), api: "mph", q: "speed", id: "ball-speed" },
+  { label: "Launch angle", get: (r) => pick(r, ["launch", "launch_deg"], ["impact", "launch_deg"]), q: "angle" },
+  { label: "Spin", get: (r) => pick(r, ["launch", "spin_rpm"], ["impact", "spin_rpm"]), plain: "rpm" },
+  { label: "Spin axis", get: (r) => pick(r, ["launch", "spin_axis_deg"], ["impact", "spin_axis_deg"]), q: "angle" },
   { label: "Carry", get: (r) => r.flight?.carry_yd, api: "yd", q: "distance", id: "carry" },
   { label: "Apex", get: (r) => r.flight?.apex_yd, api: "yd", q: "distance", id: "apex" },
   { label: "Landing angle", get: (r) => r.flight?.land_angle_deg, q: "angle", id: "land-angle" },
-  { label: "Lateral", get: (r) => r.flight?.lateral_yd, api: "yd", q: "distance" },
+  { label: "Lateral (right +)", get: (r) => r.flight?.lateral_yd, api: "yd", q: "distance" },
   { label: "Flight time", get: (r) => r.flight?.flight_time_s, plain: "s" },
 ];
 

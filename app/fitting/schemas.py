@@ -1,0 +1,162 @@
+"""Request and response bodies of the fitting API (``/api/v1/machines``, ``/api/v1/fitting``).
+
+Units are in the field names: fitters' units at the edge (in, g, cpm), mm for positions
+and lengths along the shaft (as the EI profiles are measured), N m^2 for EI.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from app.physics.fitting.buildout import DEFAULT_HEAD_MASSES_G, DEFAULT_TIP_TRIMS_IN
+from app.physics.fitting.inverse import DEFAULT_SIGMA_CPM
+from app.shafts.schemas import PointIn, UtcDatetime
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class ProfileIn(_Strict):
+    """An EI profile given inline (not a stored shaft)."""
+
+    points: list[PointIn] = Field(min_length=3, max_length=2000, description="EI points, tip to butt")
+    length_in: float = Field(gt=0, le=60, description="Shaft length (in)")
+    mass_g: float = Field(gt=0, le=500, description="Shaft mass (g)")
+    balance_point_in: float | None = Field(default=None, gt=0, le=60, description="Balance point from the tip (in)")
+    mapping: Literal["regions", "linear"] = "regions"
+
+
+class _ShaftOrProfile(_Strict):
+    shaft_id: int | None = Field(default=None, ge=1, le=2**63 - 1, description="A shaft of the lab (latest measurement)")
+    profile: ProfileIn | None = None
+
+    @model_validator(mode="after")
+    def _one_source(self):
+        if (self.shaft_id is None) == (self.profile is None):
+            raise ValueError("give exactly one of shaft_id and profile")
+        return self
+
+
+# --- machines -------------------------------------------------------------------------------
+
+
+class MachineCreate(_Strict):
+    name: str = Field(min_length=1, max_length=200)
+    description: str = Field(default="", max_length=2000)
+    clamp_from_butt_mm: float = Field(default=127.0, gt=0, le=600,
+                                      description="Where the clamp holds the shaft, from the butt (mm)")
+    tip_mass_g: float = Field(default=200.0, ge=0, le=1000, description="The machine's usual tip weight (g)")
+
+
+class MachineOut(BaseModel):
+    id: int
+    name: str
+    description: str
+    clamp_from_butt_mm: float
+    tip_mass_g: float
+    machine_model: dict[str, Any] = Field(description="Clamp law in use (rigid until calibrated)")
+    calibrated_at: UtcDatetime | None
+    latest_calibration_id: int | None
+    calibration_count: int
+    created_at: UtcDatetime
+    updated_at: UtcDatetime
+
+
+class CalibrationReadingIn(_ShaftOrProfile):
+    cantilever_mm: float = Field(gt=0, le=2000, description="Free length, tip to clamp (mm)")
+    measured_cpm: float = Field(gt=0, le=5000, description="The machine's reading (cpm)")
+    tip_mass_g: float | None = Field(default=None, ge=0, le=1000, description="Tip weight (g); the machine's by default")
+    clamp_diameter_mm: float | None = Field(default=None, gt=0, le=50,
+                                            description="Shaft diameter at the clamp (mm), for the diameter law")
+    label: str = Field(default="", max_length=200)
+
+
+class CalibrationIn(_Strict):
+    clamp_model: Literal["constant", "length", "length_log", "diameter"] = "constant"
+    sigma_cpm: float = Field(default=1.0, gt=0, le=50, description="Reading noise, one standard deviation (cpm)")
+    readings: list[CalibrationReadingIn] = Field(default_factory=list, max_length=500)
+    stored_frequency_shaft_ids: list[int] = Field(
+        default_factory=list, max_length=200,
+        description="Shafts whose latest measurement set has measured_frequencies: each becomes readings")
+
+    @model_validator(mode="after")
+    def _some_readings(self):
+        if not self.readings and not self.stored_frequency_shaft_ids:
+            raise ValueError("give readings or stored_frequency_shaft_ids")
+        return self
+
+
+class CalibrationOut(BaseModel):
+    id: int
+    machine_id: int
+    clamp_model: str
+    sigma_cpm: float
+    created_at: UtcDatetime
+    result: dict[str, Any]
+
+
+# --- inverse --------------------------------------------------------------------------------
+
+
+class FrequencyReadingIn(_Strict):
+    cantilever_mm: float = Field(gt=0, le=2000, description="Free length, tip to clamp (mm)")
+    measured_cpm: float = Field(gt=0, le=5000)
+    tip_mass_g: float | None = Field(default=None, ge=0, le=1000, description="Tip weight (g); the machine's, else 200")
+
+
+class InverseIn(_Strict):
+    readings: list[FrequencyReadingIn] = Field(min_length=1, max_length=40)
+    length_in: float = Field(gt=0, le=60)
+    mass_g: float = Field(gt=0, le=500)
+    balance_point_in: float | None = Field(default=None, gt=0, le=60)
+    machine_id: int | None = Field(default=None, ge=1, le=2**63 - 1, description="The lab's calibrated machine")
+    clamp_diameter_mm: float | None = Field(default=None, gt=0, le=50)
+    sigma_cpm: float = Field(default=DEFAULT_SIGMA_CPM, gt=0, le=50)
+    noise_bound_cpm: float | None = Field(default=1.0, gt=0, le=50)
+    spacing_mm: float = Field(default=50.0, ge=20, le=200, description="Control-point spacing (mm)")
+
+
+# --- matching -------------------------------------------------------------------------------
+
+
+class MatchIn(_ShaftOrProfile):
+    by: Literal["profile", "frequency", "kickpoint"] = "profile"
+    tip_weight: float = Field(default=1.0, ge=0, le=100)
+    butt_weight: float = Field(default=1.0, ge=0, le=100)
+    top: int = Field(default=10, ge=1, le=100)
+
+
+class MatchesOut(BaseModel):
+    target: dict[str, Any]
+    by: str
+    library_size: int
+    ranked: int
+    matches: list[dict[str, Any]]
+
+
+# --- build-out ------------------------------------------------------------------------------
+
+
+class BuildoutIn(_ShaftOrProfile):
+    tip_trim_in: float = Field(default=0.0, ge=0, le=20)
+    butt_trim_in: float | None = Field(default=None, ge=0, le=30)
+    playing_length_in: float | None = Field(default=None, gt=0, le=60)
+    head_mass_g: float = Field(default=200.0, ge=0, le=1000)
+    tip_to_ground_in: float = Field(default=1.0, ge=0, le=10)
+    machine_id: int | None = Field(default=None, ge=1, le=2**63 - 1)
+    clamp_diameter_mm: float | None = Field(default=None, gt=0, le=50)
+    table: bool = Field(default=True, description="Also tabulate cpm against tip trim for a few head masses")
+    tip_trims_in: list[float] = Field(default=list(DEFAULT_TIP_TRIMS_IN), min_length=1, max_length=40)
+    head_masses_g: list[float] = Field(default=list(DEFAULT_HEAD_MASSES_G), min_length=1, max_length=10)
+
+    @model_validator(mode="after")
+    def _table_values(self):
+        for name, values, hi in (("tip_trims_in", self.tip_trims_in, 20.0), ("head_masses_g", self.head_masses_g, 1000.0)):
+            for v in values:
+                if not (math.isfinite(v) and 0 <= v <= hi):
+                    raise ValueError(f"{name}: every value must be within [0, {hi:g}]")
+        return self

@@ -1,0 +1,85 @@
+"""``/api/v1/optimisation``: queue EI-profile optimisation studies and read their results."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Body, Query
+
+from app.audit.service import record
+from app.core.db import SessionDep
+from app.core.security import JobsPrincipal, ReadPrincipal
+from app.optimisation import service
+from app.optimisation.schemas import DesignPage, StudyOut
+
+router = APIRouter(prefix="/api/v1/optimisation", tags=["optimisation"])
+
+
+@router.post("", status_code=202, response_model=StudyOut)
+def create_study(session: SessionDep, principal: JobsPrincipal,
+                 body: Annotated[dict[str, Any], Body(description="A StudyIn (see the schema)")]) -> dict:
+    """Queue a study: one ``optimisation`` job per lane, all sharing one Optuna study."""
+    study = service.create_study(session, principal.lab_id, body, user_id=principal.user_id,
+                                 api_key_id=principal.api_key_id)
+    record(session, principal, "study.create", "optimisation_study", study.id,
+           {"n_trials": study.n_trials, "lanes": study.lanes, "job_ids": study.job_ids})
+    session.commit()
+    return service.study_to_dict(session, service.get_study(session, principal.lab_id, study.id))
+
+
+@router.get("")
+def list_studies(session: SessionDep, principal: ReadPrincipal, page: Annotated[int, Query(ge=1, le=100_000)] = 1,
+                 page_size: Annotated[int, Query(ge=1, le=200)] = 50) -> dict:
+    items, total = service.list_studies(session, principal.lab_id, page, page_size)
+    return {"items": [service.study_to_dict(session, s) for s in items], "total": total, "page": page,
+            "page_size": page_size}
+
+
+@router.get("/{study_id}", response_model=StudyOut)
+def get_study(study_id: int, session: SessionDep, principal: ReadPrincipal) -> dict:
+    return service.study_to_dict(session, service.get_study(session, principal.lab_id, study_id))
+
+
+@router.post("/{study_id}/cancel", status_code=202, response_model=StudyOut)
+def cancel_study(study_id: int, session: SessionDep, principal: JobsPrincipal) -> dict:
+    """Cancel every lane job; finished trials stay stored."""
+    study = service.cancel_study(session, principal.lab_id, study_id)
+    record(session, principal, "study.cancel", "optimisation_study", study.id)
+    session.commit()
+    return service.study_to_dict(session, study)
+
+
+@router.get("/{study_id}/designs", response_model=DesignPage)
+def list_designs(study_id: int, session: SessionDep, principal: ReadPrincipal,
+                 feasible: bool | None = None, include_profile: bool = False,
+                 page: Annotated[int, Query(ge=1, le=100_000)] = 1,
+                 page_size: Annotated[int, Query(ge=1, le=1000)] = 100) -> dict:
+    """Every evaluated design, by trial number (``include_profile`` adds the EI profile and geometry)."""
+    items, total = service.list_designs(session, principal.lab_id, study_id, feasible=feasible, page=page,
+                                        page_size=page_size, with_design=include_profile)
+    return {"items": items, "total": total, "page": page, "page_size": page_size}
+
+
+@router.get("/{study_id}/best")
+def best(study_id: int, session: SessionDep, principal: ReadPrincipal,
+         limit: Annotated[int, Query(ge=1, le=100)] = 5) -> dict:
+    return {"items": service.best_designs(session, principal.lab_id, study_id, limit)}
+
+
+@router.get("/{study_id}/pareto")
+def pareto(study_id: int, session: SessionDep, principal: ReadPrincipal) -> dict:
+    return service.pareto_front(session, principal.lab_id, study_id)
+
+
+@router.get("/{study_id}/summary")
+def summary(study_id: int, session: SessionDep, principal: ReadPrincipal,
+            top: Annotated[int, Query(ge=1, le=50)] = 7) -> dict:
+    """Table-10-style: baseline and best designs' ball speed, direction, launch, backspin."""
+    return service.summary(session, principal.lab_id, study_id, top)
+
+
+@router.get("/{study_id}/profiles")
+def profiles(study_id: int, session: SessionDep, principal: ReadPrincipal,
+             top: Annotated[int, Query(ge=1, le=20)] = 5) -> dict:
+    """EI profiles of the best designs next to the baseline, as chart data."""
+    return service.profiles(session, principal.lab_id, study_id, top)

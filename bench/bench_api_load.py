@@ -1,0 +1,206 @@
+"""Load on a live API: GET-shaft and CSV-upload latency with 32 concurrent clients (issue 3).
+
+For each database (SQLite file, and a PostgreSQL database created for the run on
+127.0.0.1:5432 and dropped afterwards) this script migrates a fresh database, makes a lab
+and an API key, starts ``uvicorn app.main:app`` on loopback as a subprocess, seeds shafts,
+then drives it with ``--clients`` concurrent httpx async clients, each in a closed loop:
+
+- ``GET /api/v1/shafts/{id}`` on random seeded shafts;
+- ``POST /api/v1/shafts/upload`` of an 18-point CSV with metadata (a new shaft each).
+
+It prints one table: p50 / p95 / p99 latency (ms) and throughput (requests/s), beside the
+targets (GET p95 < 25 ms, upload p95 < 60 ms).  The clients run on the same machine as the
+server, so they compete for its cores; absolute figures also depend on what else runs on the
+machine (note the load average printed with the table).
+
+Usage::
+
+    .venv/bin/python bench/bench_api_load.py [--clients 32] [--gets 60] [--uploads 10] [--db sqlite,postgresql]
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import os
+import random
+import secrets
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import httpx
+from sqlalchemy import create_engine, text
+from sqlalchemy.engine import make_url
+from sqlalchemy.orm import Session
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+PG_ADMIN_URL = os.environ.get("SHAFTLAB_TEST_PG_URL", "postgresql+psycopg://postgres@127.0.0.1:5432/postgres")
+TARGET_GET_P95_MS = 25.0
+TARGET_UPLOAD_P95_MS = 60.0
+SAMPLE_CSV = (ROOT / "examples" / "sample_profile.csv").read_bytes()
+SEED_SHAFTS = 200
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def percentile(values: list[float], q: float) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, max(0, round(q / 100 * (len(ordered) - 1))))]
+
+
+def make_database(kind: str, workdir: Path) -> str:
+    if kind == "sqlite":
+        return f"sqlite:///{workdir / 'bench.db'}"
+    name = f"shaftlab_bench_{secrets.token_hex(4)}"
+    admin = create_engine(PG_ADMIN_URL, isolation_level="AUTOCOMMIT")
+    with admin.connect() as conn:
+        conn.execute(text(f'CREATE DATABASE "{name}"'))
+    admin.dispose()
+    return make_url(PG_ADMIN_URL).set(database=name).render_as_string(hide_password=False)
+
+
+def drop_database(kind: str, url: str) -> None:
+    if kind != "postgresql":
+        return
+    admin = create_engine(PG_ADMIN_URL, isolation_level="AUTOCOMMIT")
+    with admin.connect() as conn:
+        conn.execute(text(f'DROP DATABASE IF EXISTS "{make_url(url).database}" WITH (FORCE)'))
+    admin.dispose()
+
+
+def prepare(url: str) -> str:
+    """Migrate and create a lab with an API key; return the key."""
+    from app.core.db import make_engine
+    from app.core.migrate import upgrade
+    from app.labs import service
+
+    upgrade(url, "head")
+    engine = make_engine(url)
+    with Session(engine) as s:
+        lab = service.create_lab(s, f"bench-{secrets.token_hex(3)}")
+        _key, plaintext = service.create_api_key(s, lab.id, "read,write,jobs", "fitter", "bench")
+        s.commit()
+    engine.dispose()
+    return plaintext
+
+
+def start_server(url: str, port: int, workdir: Path) -> subprocess.Popen:
+    env = {**os.environ, "DATABASE_URL": url, "DATA_DIR": str(workdir), "WRITE_RATE_PER_MINUTE": "100000000",
+           "EMBEDDED_WORKER": "false", "PYTHONPATH": str(ROOT)}
+    cmd = [sys.executable, "-m", "uvicorn", "app.main:app", "--host", "127.0.0.1", "--port", str(port),
+           "--log-level", "warning", "--no-access-log"]
+    proc = subprocess.Popen(cmd, env=env, cwd=ROOT)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        try:
+            if httpx.get(f"http://127.0.0.1:{port}/api/v1/health", timeout=1).status_code == 200:
+                return proc
+        except httpx.HTTPError:
+            pass
+        if proc.poll() is not None:
+            raise RuntimeError(f"uvicorn exited with {proc.returncode}")
+        time.sleep(0.2)
+    proc.terminate()
+    raise RuntimeError("uvicorn did not answer /api/v1/health within 60 s")
+
+
+def upload_form(i: int) -> dict:
+    return {"files": {"file": ("sample_profile.csv", SAMPLE_CSV, "text/csv")},
+            "data": {"name": f"bench shaft {i}", "manufacturer": "Bench", "flex": "S", "length_in": "46",
+                     "mass_g": "65", "tags": "bench"}}
+
+
+async def closed_loop(base: str, headers: dict, clients: int, per_client: int, make_request) -> tuple[list, float]:
+    """Each client sends ``per_client`` requests back to back; returns latencies (s) and wall time (s)."""
+    latencies: list[float] = []
+    errors: list[str] = []
+    limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
+    async with httpx.AsyncClient(base_url=base, headers=headers, limits=limits, timeout=30) as client:
+        async def one_client(c: int) -> None:
+            for n in range(per_client):
+                t0 = time.perf_counter()
+                r = await make_request(client, c * per_client + n)
+                latencies.append(time.perf_counter() - t0)
+                if r.status_code >= 300:
+                    errors.append(f"{r.status_code} {r.text[:120]}")
+
+        t0 = time.perf_counter()
+        await asyncio.gather(*(one_client(c) for c in range(clients)))
+        wall = time.perf_counter() - t0
+    if errors:
+        raise RuntimeError(f"{len(errors)} failed requests, e.g. {errors[0]}")
+    return latencies, wall
+
+
+async def run_backend(kind: str, args: argparse.Namespace) -> dict:
+    with tempfile.TemporaryDirectory(prefix=f"shaftlab-bench-{kind}-") as tmp:
+        workdir = Path(tmp)
+        url = make_database(kind, workdir)
+        proc = None
+        try:
+            key = prepare(url)
+            port = free_port()
+            proc = start_server(url, port, workdir)
+            base = f"http://127.0.0.1:{port}"
+            headers = {"Authorization": f"Bearer {key}"}
+            ids: list[int] = []
+            async with httpx.AsyncClient(base_url=base, headers=headers, timeout=30) as client:
+                for i in range(SEED_SHAFTS):
+                    r = await client.post("/api/v1/shafts/upload", **upload_form(i))
+                    r.raise_for_status()
+                    ids.append(r.json()["id"])
+            rng = random.Random(3)
+
+            async def get(client, _i):
+                return await client.get(f"/api/v1/shafts/{rng.choice(ids)}")
+
+            async def upload(client, i):
+                return await client.post("/api/v1/shafts/upload", **upload_form(10_000 + i))
+
+            await closed_loop(base, headers, args.clients, 5, get)  # warm-up: connections, caches
+            get_lat, get_wall = await closed_loop(base, headers, args.clients, args.gets, get)
+            up_lat, up_wall = await closed_loop(base, headers, args.clients, args.uploads, upload)
+            return {"db": kind, "get": get_lat, "get_rps": len(get_lat) / get_wall,
+                    "upload": up_lat, "upload_rps": len(up_lat) / up_wall}
+        finally:
+            if proc is not None:
+                proc.terminate()
+                proc.wait(timeout=15)
+            drop_database(kind, url)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--clients", type=int, default=32)
+    parser.add_argument("--gets", type=int, default=60, help="GET requests per client")
+    parser.add_argument("--uploads", type=int, default=10, help="uploads per client")
+    parser.add_argument("--db", default="sqlite,postgresql")
+    args = parser.parse_args()
+    rows = [asyncio.run(run_backend(kind, args)) for kind in args.db.split(",")]
+    ms = 1e3
+    print(f"\n{args.clients} concurrent clients, closed loop, uvicorn (1 process) on loopback; "
+          f"load average before/after: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} cores")
+    print(f"{'db':<11} {'request':<8} {'n':>5} {'p50 ms':>8} {'p95 ms':>8} {'p99 ms':>8} {'req/s':>8} "
+          f"{'target p95':>11} {'p95/target':>11}")
+    for row in rows:
+        for name, lat, rps, target in (("GET", row["get"], row["get_rps"], TARGET_GET_P95_MS),
+                                       ("upload", row["upload"], row["upload_rps"], TARGET_UPLOAD_P95_MS)):
+            p95 = percentile(lat, 95) * ms
+            print(f"{row['db']:<11} {name:<8} {len(lat):>5} {statistics.median(lat) * ms:>8.1f} {p95:>8.1f} "
+                  f"{percentile(lat, 99) * ms:>8.1f} {rps:>8.0f} {target:>8.0f} ms {p95 / target:>11.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,237 @@
+// An optimisation study (app/optimisation): progress of its lane jobs, the convergence plot,
+// the design scatter (feasible or not, with the Pareto front), the best EI profiles against the
+// baseline (thesis Figures 25 and 26) and the results table (thesis Table 10 style).
+
+import { studies } from "../api.js";
+import { PALETTE, plot } from "../charts.js";
+import { emptyState, errorPanel, h, loading, replaceChildren } from "../dom.js";
+import { axisTitle, fromApi, show, unit } from "../units.js";
+import { FINAL_STATES, progressBar, stateBadge } from "./jobs.js";
+
+const POLL_MS = 2000;
+const MAX_DESIGN_PAGES = 5;
+const DESIGN_PAGE_SIZE = 1000;
+
+// How a response or objective, named with its unit, is shown: label, quantity or plain unit.
+const RESPONSES = {
+  backspin_rpm: { label: "Backspin", plain: "rpm" },
+  carry_yd: { label: "Carry", api: "yd", q: "distance" },
+  ball_speed_mph: { label: "Ball speed", api: "mph", q: "speed" },
+  launch_window_deg: { label: "Distance from the launch window", plain: "°" },
+  launch_deg: { label: "Launch", plain: "°" },
+  dispersion_deg: { label: "Dispersion", plain: "°" },
+  max_bending_stress_pa: { label: "Max bending stress", plain: "MPa", scale: 1e-6 },
+  mass_g: { label: "Mass", api: "g", q: "mass" },
+  y_rotation_rad_s: { label: "Head rotation about y", plain: "rad/s" },
+};
+
+function spec(name) {
+  return RESPONSES[name] ?? { label: name, plain: "" };
+}
+
+export function shownValue(name, value) {
+  if (value === null || value === undefined) return null;
+  const s = spec(name);
+  if (s.q) return show(s.q, fromApi[s.api](value));
+  return value * (s.scale ?? 1);
+}
+
+export function responseTitle(name) {
+  const s = spec(name);
+  const u = s.q ? unit(s.q) : s.plain;
+  return u ? `${s.label} (${u})` : s.label;
+}
+
+function formatResponse(name, value) {
+  const v = shownValue(name, value);
+  if (v === null) return "—";
+  return v.toLocaleString("en-US", { maximumFractionDigits: Math.abs(v) >= 100 ? 0 : 2 });
+}
+
+async function allDesigns(studyId) {
+  const items = [];
+  for (let page = 1; page <= MAX_DESIGN_PAGES; page += 1) {
+    const res = await studies.designs(studyId, { page, page_size: DESIGN_PAGE_SIZE });
+    items.push(...res.items);
+    if (items.length >= res.total || !res.items.length) break;
+  }
+  return items;
+}
+
+/** Best feasible value so far, trial by trial, in the objective's direction. */
+export function bestSoFar(designs, direction) {
+  const x = [];
+  const y = [];
+  let best = null;
+  for (const d of [...designs].sort((a, b) => a.trial_number - b.trial_number)) {
+    const v = d.objective_values?.[0];
+    if (d.feasible && v !== null && v !== undefined) {
+      if (best === null || (direction === "minimize" ? v < best : v > best)) best = v;
+    }
+    if (best !== null) {
+      x.push(d.trial_number);
+      y.push(best);
+    }
+  }
+  return { x, y };
+}
+
+async function drawConvergence(designs, objective, direction) {
+  const feasible = designs.filter((d) => d.feasible);
+  const infeasible = designs.filter((d) => !d.feasible);
+  const best = bestSoFar(designs, direction);
+  await plot("study-convergence", [
+    { x: infeasible.map((d) => d.trial_number), y: infeasible.map((d) => shownValue(objective, d.objective_values[0])),
+      mode: "markers", name: "Infeasible", marker: { color: "#b9c1cc", symbol: "x", size: 6 } },
+    { x: feasible.map((d) => d.trial_number), y: feasible.map((d) => shownValue(objective, d.objective_values[0])),
+      mode: "markers", name: "Feasible", marker: { color: PALETTE[0], size: 6 } },
+    { x: best.x, y: best.y.map((v) => shownValue(objective, v)), mode: "lines", name: "Best so far",
+      line: { color: PALETTE[1], width: 3, shape: "hv" } },
+  ], {
+    xaxis: { title: { text: "Trial number" } },
+    yaxis: { title: { text: responseTitle(objective) } },
+  });
+}
+
+// Two objectives: one against the other.  One objective: it against ball speed, the trade-off
+// the thesis's backspin study watches.
+function scatterAxes(objectives) {
+  if (objectives.length >= 2) return { x: { name: objectives[0], get: (d) => d.objective_values[0] }, y: { name: objectives[1], get: (d) => d.objective_values[1] } };
+  const other = objectives[0] === "ball_speed_mph" ? "backspin_rpm" : "ball_speed_mph";
+  return { x: { name: other, get: (d) => d.responses?.[other] }, y: { name: objectives[0], get: (d) => d.objective_values[0] } };
+}
+
+async function drawScatter(designs, pareto, objectives) {
+  const axes = scatterAxes(objectives);
+  const trace = (list, name, marker) => ({
+    x: list.map((d) => shownValue(axes.x.name, axes.x.get(d))), y: list.map((d) => shownValue(axes.y.name, axes.y.get(d))),
+    text: list.map((d) => `trial ${d.trial_number}`), mode: "markers", name, marker,
+  });
+  const front = [...(pareto.items ?? [])].sort((a, b) => (axes.x.get(a) ?? 0) - (axes.x.get(b) ?? 0));
+  await plot("study-scatter", [
+    trace(designs.filter((d) => !d.feasible), "Infeasible", { color: "#b9c1cc", symbol: "x", size: 7 }),
+    trace(designs.filter((d) => d.feasible), "Feasible", { color: PALETTE[0], size: 7 }),
+    { ...trace(front, objectives.length >= 2 ? "Pareto front" : "Best design", { color: PALETTE[3], size: 11, symbol: "diamond" }),
+      mode: objectives.length >= 2 ? "lines+markers" : "markers", line: { color: PALETTE[3] } },
+  ], {
+    xaxis: { title: { text: responseTitle(axes.x.name) } },
+    yaxis: { title: { text: responseTitle(axes.y.name) } },
+  });
+}
+
+async function drawProfiles(profiles) {
+  const traces = [];
+  const curve = (p, style) => ({
+    x: show("position", p.position_mm.map((x) => x / 1e3)), y: show("ei", p.ei_nm2), mode: "lines", name: p.label, ...style,
+  });
+  (profiles.best ?? []).filter(Boolean).forEach((p, i) => traces.push(curve(p, { line: { color: PALETTE[(i + 1) % PALETTE.length], width: 2 } })));
+  if (profiles.baseline) traces.push(curve(profiles.baseline, { line: { color: "#1d2430", width: 3, dash: "dash" } }));
+  await plot("study-profiles", traces, {
+    xaxis: { title: { text: axisTitle("Distance from tip", "position") } },
+    yaxis: { title: { text: axisTitle("EI", "ei") }, rangemode: "tozero" },
+  });
+}
+
+const TABLE_COLUMNS = ["ball_speed_mph", "dispersion_deg", "launch_deg", "backspin_rpm", "carry_yd", "mass_g"];
+
+function summaryTable(summary) {
+  return h("table", { class: "data", id: "study-summary" },
+    h("thead", {}, h("tr", {}, h("th", { scope: "col" }, "Design"),
+      TABLE_COLUMNS.map((c) => h("th", { scope: "col", class: "num" }, responseTitle(c))),
+      h("th", { scope: "col", class: "num" }, "Backspin ÷ baseline"))),
+    h("tbody", {}, (summary.rows ?? []).map((r) => h("tr", {},
+      h("th", { scope: "row" }, r.design),
+      TABLE_COLUMNS.map((c) => h("td", { class: "num" }, formatResponse(c, r[c]))),
+      h("td", { class: "num" }, r.backspin_vs_baseline === null || r.backspin_vs_baseline === undefined ? "—" : r.backspin_vs_baseline.toFixed(3))))));
+}
+
+export function render(container, [studyId]) {
+  let stopped = false;
+  let timer = null;
+  let drawnFor = -1;
+  replaceChildren(container, loading("Loading the study…"));
+  const header = h("div", { id: "study-header" });
+  const body = h("div", { id: "study-body" });
+
+  async function refresh() {
+    clearTimeout(timer);
+    if (stopped) return;
+    let study;
+    try {
+      study = await studies.get(studyId);
+    } catch (err) {
+      replaceChildren(container, h("h1", {}, "Optimisation study"), errorPanel(err));
+      return;
+    }
+    if (stopped) return;
+    if (!container.contains(header)) replaceChildren(container, header, body);
+    const job = { id: study.id, state: study.state, progress_done: study.trials_done, progress_total: study.n_trials };
+    const cancel = FINAL_STATES.has(study.state) ? null : h("button", { type: "button", class: "danger", id: "study-cancel" }, "Cancel study");
+    cancel?.addEventListener("click", async () => {
+      cancel.disabled = true;
+      try {
+        await studies.cancel(study.id);
+      } catch (err) {
+        cancel.replaceWith(errorPanel(err));
+      }
+      refresh();
+    });
+    replaceChildren(header,
+      h("div", { class: "toolbar" }, h("h1", { class: "grow" }, `Study #${study.id}: ${study.name}`), h("a", { href: "#/jobs" }, "All jobs")),
+      h("div", { class: "panel", id: "study-status", dataset: { state: study.state } },
+        h("div", { class: "stats" },
+          h("div", { class: "stat" }, h("div", { class: "label" }, "State"), h("div", { class: "value" }, stateBadge(study.state))),
+          h("div", { class: "stat" }, h("div", { class: "label" }, "Trials"), h("div", { class: "value" }, progressBar(job))),
+          h("div", { class: "stat" }, h("div", { class: "label" }, "Lane jobs"), h("div", { class: "value" },
+            (study.job_ids ?? []).map((id, i) => [i ? ", " : "", h("a", { href: `#/jobs/${id}` }, `#${id}`)])))),
+        cancel));
+    if (study.trials_done && study.trials_done !== drawnFor) {
+      drawnFor = study.trials_done;
+      await drawResults(study);
+    } else if (!study.trials_done) {
+      replaceChildren(body, emptyState("No trials finished yet", "Charts appear as soon as the first designs are evaluated."));
+    }
+    if (!FINAL_STATES.has(study.state)) timer = setTimeout(refresh, POLL_MS);
+  }
+
+  async function drawResults(study) {
+    let designs;
+    let pareto;
+    let summary;
+    let profiles;
+    try {
+      [designs, pareto, summary, profiles] = await Promise.all([
+        allDesigns(study.id), studies.pareto(study.id), studies.summary(study.id), studies.profiles(study.id)]);
+    } catch (err) {
+      replaceChildren(body, errorPanel(err));
+      return;
+    }
+    if (stopped) return;
+    const objectives = pareto.objectives ?? summary.objectives ?? [];
+    const directions = pareto.directions ?? [];
+    if (!document.getElementById("study-convergence")) {
+      replaceChildren(body,
+        h("div", { class: "grid-2" },
+          h("div", { class: "panel" }, h("h2", {}, "Convergence"),
+            h("div", { id: "study-convergence", class: "chart", role: "img", "aria-label": "Objective against trial number" })),
+          h("div", { class: "panel" }, h("h2", {}, "Designs"),
+            h("div", { id: "study-scatter", class: "chart", role: "img", "aria-label": "Design scatter, feasible and infeasible" }))),
+        h("div", { class: "panel" }, h("h2", {}, "Best EI profiles against the baseline"),
+          h("div", { id: "study-profiles", class: "chart tall", role: "img", "aria-label": "EI profiles of the best designs" })),
+        h("div", { class: "panel" }, h("h2", {}, "Results"), h("p", { class: "muted", id: "study-counts" }),
+          h("div", { class: "table-wrap", id: "study-summary-holder" })));
+    }
+    document.getElementById("study-counts").textContent =
+      `${summary.trials_done} of ${summary.n_trials} trials evaluated, ${summary.feasible_trials} feasible. Objective: ${objectives.join(", ")}.`;
+    replaceChildren(document.getElementById("study-summary-holder"), summaryTable(summary));
+    await drawConvergence(designs, objectives[0], directions[0]);
+    await drawScatter(designs, pareto, objectives);
+    await drawProfiles(profiles);
+  }
+
+  refresh();
+  return () => {
+    stopped = true;
+    clearTimeout(timer);
+  };
+}

@@ -1,0 +1,34 @@
+"""A small optimisation study started from the Jobs page: progress, convergence, design scatter,
+best profiles against the baseline, and the results table."""
+
+from __future__ import annotations
+
+import pytest
+
+pytestmark = [pytest.mark.browser, pytest.mark.slow]
+
+
+def test_small_study_shows_convergence_scatter_profiles_and_table(page, shot):
+    page.goto("/#/jobs")
+    page.select_option("#job-kind", "study")
+    page.fill("#job-name", "browser study")
+    page.fill("#job-n_trials", "4")
+    page.fill("#job-trials_per_chunk", "2")
+    page.click("#job-start")
+    page.wait_for_selector("#study-status, #job-form .error-panel", timeout=60_000)
+    errors = page.locator("#job-form .error-panel")
+    assert errors.count() == 0, errors.first.inner_text()
+    page.wait_for_selector("#study-status[data-state=succeeded]", timeout=300_000)
+    page.wait_for_function("document.querySelector('#study-convergence')?.data?.length === 3")
+    conv = page.evaluate("document.querySelector('#study-convergence').data.map(t => ({name: t.name, n: t.x.length}))")
+    assert sum(t["n"] for t in conv if t["name"] in ("Feasible", "Infeasible")) == 4
+    assert "Trial number" == page.evaluate("document.querySelector('#study-convergence').layout.xaxis.title.text")
+    page.wait_for_function("document.querySelector('#study-scatter')?.data?.length === 3")
+    page.wait_for_function("document.querySelector('#study-profiles')?.data?.length >= 1")
+    names = page.evaluate("document.querySelector('#study-profiles').data.map(t => t.name)")
+    assert "baseline" in names
+    rows = page.locator("#study-summary tbody tr")
+    assert rows.count() >= 1 and rows.nth(0).locator("th").inner_text() == "baseline"
+    assert "100 %" in page.inner_text("#study-status .progress-text")
+    shot(page, "study", full_page=True)
+    assert not page.js_errors

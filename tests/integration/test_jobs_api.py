@@ -1,0 +1,150 @@
+"""The jobs API without a worker: validation, lab scoping, listing, cancelling, the upload hook, and
+submission while the broker is down (the job is stored queued and the reaper publishes it later)."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+from sqlalchemy import select
+
+STANDARD_POINTS = [{"position_mm": 125.0 + 50.0 * i, "ei_nm2": 20.0 + 8.0 * i} for i in range(18)]
+
+
+def _submit(client, key, kind, **params):
+    return client.post("/api/v1/jobs", json={"kind": kind, "params": params}, headers=key.headers)
+
+
+def _loc(response) -> list:
+    assert response.status_code == 422, response.text
+    return [d["loc"] for d in response.json()["detail"]]
+
+
+def _shaft(client, key, name="S1") -> dict:
+    r = client.post("/api/v1/shafts", headers=key.headers, json={
+        "name": name, "length_in": 45.0, "mass_g": 65.0, "measurement": {"points": STANDARD_POINTS}})
+    assert r.status_code == 201, r.text
+    return r.json()
+
+
+@pytest.mark.parametrize(("kind", "params", "loc"), [
+    ("nope", {}, ["body", "kind"]),
+    ("probe", {"chunks": 0}, ["body", "params", "chunks"]),
+    ("probe", {"chunks": 101}, ["body", "params", "chunks"]),
+    ("probe", {"chunk_ms": 10_001}, ["body", "params", "chunk_ms"]),
+    ("probe", {"chunks": 2, "colour": "red"}, ["body", "params", "colour"]),
+    ("analysis", {}, ["body", "params", "measurement_id"]),
+    ("analysis", {"measurement_id": 999_999}, ["body", "params", "measurement_id"]),
+    ("reanalysis", {"shaft_ids": [999_999]}, ["body", "params", "shaft_ids"]),
+    ("reanalysis", {"shafts_per_chunk": 0}, ["body", "params", "shafts_per_chunk"]),
+    ("sweep", {"shaft_id": 999_999, "tip_mass_g": [100]}, ["body", "params", "shaft_id"]),
+    ("sweep", {"shaft_id": 1, "tip_mass_g": [100, 5000]}, ["body", "params", "tip_mass_g"]),
+    ("sweep", {"shaft_id": 1, "cantilever_mm": [50]}, ["body", "params", "cantilever_mm"]),
+])
+def test_bad_params_are_422_naming_the_field(api_client, lab_key, kind, params, loc):
+    r = _submit(api_client, lab_key, kind, **params)
+    assert loc in _loc(r), r.json()
+
+
+def test_sweep_beyond_max_sweep_points_is_422(api_client, lab_key):
+    shaft = _shaft(api_client, lab_key)
+    axis = [100.0 + i for i in range(101)]
+    r = _submit(api_client, lab_key, "sweep", shaft_id=shaft["id"], tip_mass_g=axis, cantilever_mm=axis)
+    assert ["body", "params"] in _loc(r)
+    assert "10201 points" in r.json()["detail"][0]["msg"]
+
+
+def test_another_labs_job_is_404(api_client, make_lab_key):
+    mine, theirs = make_lab_key(), make_lab_key()
+    job = _submit(api_client, mine, "probe", chunks=1).json()
+    for method, path in [("GET", f"/api/v1/jobs/{job['id']}"), ("POST", f"/api/v1/jobs/{job['id']}/cancel"),
+                         ("GET", f"/api/v1/jobs/{job['id']}/events")]:
+        assert api_client.request(method, path, headers=theirs.headers).status_code == 404, path
+    assert api_client.get("/api/v1/jobs", headers=theirs.headers).json()["total"] == 0
+    assert api_client.get(f"/api/v1/jobs/{job['id']}", headers=mine.headers).status_code == 200
+
+
+def test_jobs_need_credentials_and_the_jobs_scope(api_client, make_lab_key):
+    read_only = make_lab_key(scopes="read")
+    assert api_client.post("/api/v1/jobs", json={"kind": "probe", "params": {}}).status_code == 401
+    assert _submit(api_client, read_only, "probe").status_code == 403
+
+
+def test_list_filters_and_pages(api_client, lab_key):
+    ids = [_submit(api_client, lab_key, "probe", chunks=1).json()["id"] for _ in range(3)]
+    cancelled = api_client.post(f"/api/v1/jobs/{ids[0]}/cancel", headers=lab_key.headers)
+    assert cancelled.status_code == 202 and cancelled.json()["state"] == "cancelled"
+
+    def listed(**query):
+        r = api_client.get("/api/v1/jobs", params=query, headers=lab_key.headers)
+        assert r.status_code == 200, r.text
+        return r.json()
+
+    assert listed()["total"] == 3
+    assert [j["id"] for j in listed(state="cancelled")["items"]] == [ids[0]]
+    assert {j["id"] for j in listed(state="queued")["items"]} == set(ids[1:])
+    assert listed(kind="sweep")["total"] == 0
+    first, second = listed(page=1, page_size=2), listed(page=2, page_size=2)
+    assert [j["id"] for j in first["items"]] == [ids[2], ids[1]] and [j["id"] for j in second["items"]] == [ids[0]]
+    assert ["query", "state"] in _loc(api_client.get("/api/v1/jobs", params={"state": "lost"},
+                                                     headers=lab_key.headers))
+    # Cancelling twice is harmless, and a final job stays as it is.
+    again = api_client.post(f"/api/v1/jobs/{ids[0]}/cancel", headers=lab_key.headers).json()
+    assert again["state"] == "cancelled" and again["finished_at"] == cancelled.json()["finished_at"]
+
+
+def test_queued_job_events_stream_ends_when_cancelled(api_client, lab_key):
+    job = _submit(api_client, lab_key, "probe", chunks=1).json()
+    api_client.post(f"/api/v1/jobs/{job['id']}/cancel", headers=lab_key.headers)
+    with api_client.stream("GET", f"/api/v1/jobs/{job['id']}/events", headers=lab_key.headers) as r:
+        lines = [line for line in r.iter_lines() if line]
+    assert lines[0] == "event: end" and '"state": "cancelled"' in lines[1]
+
+
+def test_upload_queues_its_analysis(api_client, lab_key):
+    shaft = _shaft(api_client, lab_key)
+    jobs = api_client.get("/api/v1/jobs", params={"kind": "analysis"}, headers=lab_key.headers).json()
+    assert jobs["total"] == 1
+    job = jobs["items"][0]
+    assert job["state"] == "queued" and job["params"] == {"measurement_id": shaft["latest_measurement_id"]}
+    assert job["progress_total"] == 1
+
+
+def _published_at(job_id: int):
+    from app.core.db import session_scope
+    from app.jobs.models import Job
+
+    with session_scope() as s:
+        return s.scalar(select(Job.published_at).where(Job.id == job_id))
+
+
+def test_broker_down_submission_and_upload_succeed_then_reaper_publishes(api_client, lab_key, monkeypatch):
+    """Nothing listens on port 1: publishing fails, the API still answers 202/201, the rows are kept
+    queued with no message, and the reaper publishes them once the broker is reachable."""
+    from worker import celery_app as celery_module
+    from worker import reaper
+
+    monkeypatch.setenv("BROKER_URL", "redis://127.0.0.1:1/0")
+    from app.core.settings import get_settings
+
+    get_settings.cache_clear()
+    celery_module.reload_celery_app()
+    try:
+        job = _submit(api_client, lab_key, "probe", chunks=2)
+        assert job.status_code == 202 and job.json()["state"] == "queued"
+        shaft = _shaft(api_client, lab_key, "uploaded while the broker is down")
+        assert shaft["latest_measurement_id"] is not None
+        analysis = api_client.get("/api/v1/jobs", params={"kind": "analysis"}, headers=lab_key.headers).json()
+        assert analysis["total"] == 1
+        ids = [job.json()["id"], analysis["items"][0]["id"]]
+        assert [_published_at(i) for i in ids] == [None, None]
+        assert reaper.reap_once()["published"] == []  # broker still down: nothing claimed as sent
+    finally:
+        monkeypatch.delenv("BROKER_URL")
+        get_settings.cache_clear()
+        celery_module.reload_celery_app()
+    done = reaper.reap_once()
+    assert set(ids) <= set(done["published"])
+    assert all(_published_at(i) is not None for i in ids)
+    queue_dir = celery_module.filesystem_folders(get_settings())["data"]
+    assert len([f for f in os.listdir(queue_dir) if f.endswith(".msg")]) >= 2

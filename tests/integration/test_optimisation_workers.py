@@ -1,0 +1,159 @@
+"""Optimisation studies on real worker processes: PostgreSQL + Redis, the real swing robot.
+
+Two ``shaftlab worker`` subprocesses (the jobs harness, tests/integration/jobs_harness.py) run the
+two lanes of a 40-trial thesis study; in the second test one of them is ``kill -9``'d halfway.
+The swing runs at a 1 ms step (converged against 0.5 ms to about 1 %; see docs/notes/issue-6.md).
+"""
+
+from __future__ import annotations
+
+import optuna
+import pytest
+from jobs_harness import FINAL, api_for_new_lab, backend_context, chunk_rows, wait_for
+from sqlalchemy import create_engine, func, inspect, select
+
+pytestmark = [pytest.mark.redis, pytest.mark.pg, pytest.mark.slow]
+
+N_TRIALS = 40
+STUDY = {"name": "thesis study (test)", "n_trials": N_TRIALS, "lanes": 2, "trials_per_chunk": 5, "seed": 7,
+         "n_startup_trials": 8, "swings": [{"head_speed_mph": 120.0, "time_step_ms": 1.0}]}
+
+
+@pytest.fixture(scope="module")
+def optimisation_backend(pg_url, tmp_path_factory):
+    from app.core.db import Base
+    from app.core.models_registry import import_all_models
+
+    # Until migration 0006 can land on 0005_fitting, create the two tables beside the migrated schema.
+    engine = create_engine(pg_url)
+    import_all_models()
+    if not inspect(engine).has_table("optimisation_designs"):
+        Base.metadata.create_all(engine, tables=[Base.metadata.tables["optimisation_studies"],
+                                                 Base.metadata.tables["optimisation_designs"]])
+    engine.dispose()
+    with backend_context("redis", pg_url, tmp_path_factory.mktemp("optimisation-redis")) as backend:
+        yield backend
+
+
+@pytest.fixture()
+def backend(optimisation_backend):
+    optimisation_backend.apply()
+    yield optimisation_backend
+    optimisation_backend.stop_all()
+
+
+def _submit(api, body) -> dict:
+    r = api.client.post("/api/v1/optimisation", json=body, headers=api.headers)
+    assert r.status_code == 202, r.text
+    return r.json()
+
+
+def _study(api, study_id) -> dict:
+    r = api.client.get(f"/api/v1/optimisation/{study_id}", headers=api.headers)
+    assert r.status_code == 200, r.text
+    return r.json()
+
+
+def _wait_final(api, study_id, backend, timeout_s=600) -> dict:
+    try:
+        return wait_for(lambda: (s := _study(api, study_id))["state"] in FINAL and s, timeout_s,
+                        f"study {study_id} to finish", interval_s=1.0)
+    except AssertionError as exc:
+        raise AssertionError(f"{exc}: {_study(api, study_id)['state']}\n{backend.logs()}") from None
+
+
+def _stored_numbers(study_id) -> list[int]:
+    from app.core.db import session_scope
+    from app.optimisation.models import OptimisationDesign
+
+    with session_scope() as s:
+        return list(s.scalars(select(OptimisationDesign.trial_number).where(OptimisationDesign.study_id == study_id)
+                              .order_by(OptimisationDesign.trial_number)))
+
+
+def _optuna_trials(study_id):
+    from app.core.db import session_scope
+    from app.optimisation import engine
+    from app.optimisation.models import OptimisationStudy
+
+    with session_scope() as s:
+        name = s.get(OptimisationStudy, study_id).optuna_study_name
+    return optuna.load_study(study_name=name, storage=engine.get_storage()).get_trials(deepcopy=False)
+
+
+def _check_exact(study_id, designs_total) -> None:
+    numbers = _stored_numbers(study_id)
+    complete = sorted(t.number for t in _optuna_trials(study_id) if t.state == optuna.trial.TrialState.COMPLETE)
+    assert len(numbers) == N_TRIALS == designs_total, "exactly the requested number of finished trials"
+    assert len(set(numbers)) == len(numbers), "no trial stored twice"
+    assert numbers == complete, "the stored trials are exactly the trials Optuna finished"
+
+
+def test_two_workers_find_a_feasible_design_with_less_backspin_than_the_baseline(backend):
+    backend.start_worker()
+    backend.start_worker()
+    with api_for_new_lab() as api:
+        bad = api.client.post("/api/v1/optimisation", json={**STUDY, "n_trials": 10**9}, headers=api.headers)
+        assert bad.status_code == 422 and bad.json()["detail"][0]["loc"] == ["body", "n_trials"]
+        study = _submit(api, STUDY)
+        assert study["state"] == "queued" and len(study["job_ids"]) == 2
+        seen = wait_for(lambda: (j := api.job(study["job_ids"][0]))["state"] == "running"
+                        and "trials" in j["message"] and j, 300, "a progress message")
+        assert f"/{N_TRIALS} trials" in seen["message"]
+        final = _wait_final(api, study["id"], backend)
+        assert final["state"] == "succeeded", backend.logs()
+        designs = api.client.get(f"/api/v1/optimisation/{study['id']}/designs?page_size=1000", headers=api.headers)
+        assert designs.status_code == 200
+        _check_exact(study["id"], designs.json()["total"])
+        # Both workers worked: the lanes' chunks ran in two processes.
+        pids = {c["result"]["pid"] for j in study["job_ids"] for c in chunk_rows(j)}
+        assert len(pids) == 2, pids
+
+        baseline_spin = final["baseline"]["responses"]["backspin_rpm"]
+        best = final["best"]
+        assert best is not None and best["feasible"]
+        assert best["responses"]["backspin_rpm"] < baseline_spin
+        c = best["constraints"]
+        assert all(v <= 0 for v in c.values()), c
+        assert 7.0 <= best["responses"]["launch_deg"] <= 15.0 and best["responses"]["ball_speed_mph"] > 140.0
+
+        summary = api.client.get(f"/api/v1/optimisation/{study['id']}/summary", headers=api.headers).json()
+        assert summary["rows"][0]["design"] == "baseline" and summary["rows"][1]["backspin_rpm"] == \
+            best["responses"]["backspin_rpm"]
+        profiles = api.client.get(f"/api/v1/optimisation/{study['id']}/profiles", headers=api.headers).json()
+        assert profiles["baseline"]["ei_nm2"] != profiles["best"][0]["ei_nm2"]
+        pareto = api.client.get(f"/api/v1/optimisation/{study['id']}/pareto", headers=api.headers).json()
+        assert [d["trial_number"] for d in pareto["items"]] == [best["trial_number"]]
+        other = api.client.get("/api/v1/optimisation/999999/best", headers=api.headers)
+        assert other.status_code == 404
+
+
+def test_kill9_of_one_worker_halfway_still_ends_with_exactly_n_trials(backend):
+    victim = backend.start_worker()
+    backend.start_worker()
+    with api_for_new_lab() as api:
+        study = _submit(api, {**STUDY, "seed": 11})
+        wait_for(lambda: len(_stored_numbers(study["id"])) >= N_TRIALS // 2, 600, "half the trials", interval_s=0.2)
+        backend.kill9(victim)
+        final = _wait_final(api, study["id"], backend)
+        assert final["state"] == "succeeded", backend.logs()
+        total = api.client.get(f"/api/v1/optimisation/{study['id']}/designs", headers=api.headers).json()["total"]
+        _check_exact(study["id"], total)
+        jobs = [api.job(j) for j in study["job_ids"]]
+        assert all(j["state"] == "succeeded" for j in jobs)
+        assert max(j["attempts"] for j in jobs) == 2, "the killed worker's lane was re-queued by the reaper"
+        trials = _optuna_trials(study["id"])
+        failed = [t for t in trials if t.state == optuna.trial.TrialState.FAIL]
+        retried = [t for t in trials if t.system_attrs.get("failed_trial") in {f.number for f in failed}]
+        states = {str(st): sum(t.state == st for t in trials) for st in optuna.trial.TrialState}
+        assert failed and retried, f"the killed worker's running trial was failed by heartbeat and retried: {states}"
+        assert all(r.params == next(f for f in failed if f.number == r.system_attrs["failed_trial"]).params
+                   for r in retried)
+        from app.core.db import session_scope
+        from app.optimisation.models import OptimisationDesign
+
+        with session_scope() as s:
+            per_chunk = list(s.execute(select(OptimisationDesign.lane, OptimisationDesign.chunk_index, func.count())
+                                       .where(OptimisationDesign.study_id == study["id"])
+                                       .group_by(OptimisationDesign.lane, OptimisationDesign.chunk_index)))
+        assert sorted(n for *_k, n in per_chunk) == [5] * 8, per_chunk

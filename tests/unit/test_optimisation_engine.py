@@ -1,0 +1,268 @@
+"""The engine's bookkeeping on an embedded SQLite database, chunks run in-process.
+
+The swing robot is replaced by a closed-form shot function here, so these tests isolate what the
+engine promises: exact trial counts per chunk from the database, resumption, idempotent rows,
+recovery of trials finished in Optuna but missing from the table, and stale-trial retry. The
+real swing and real worker processes are in tests/integration/test_optimisation_workers.py.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import optuna
+import pytest
+from sqlalchemy import delete, func, select
+
+from app.optimisation.schemas import OptimisationParams, StudyIn
+
+
+def closed_form_shot(design, swing):
+    """Smooth responses of the mid-shaft stiffness: a softer middle lowers spin and raises launch."""
+    x_in = design.position_m / 0.0254
+    mid = (x_in > 8) & (x_in < 30)
+    stiff = float(np.mean(design.profile.ei_nm2[mid]))
+    return {"ball_speed_mph": 1.45 * swing["head_speed_mph"], "launch_deg": 7.0 + 150.0 / stiff,
+            "dispersion_deg": 1.0, "backspin_rpm": 1500.0 + 25.0 * stiff, "y_rotation_rad_s": 20.0,
+            "carry_yd": 250.0 - abs(stiff - 50.0), "head_speed_mph": swing["head_speed_mph"]}
+
+
+@pytest.fixture()
+def embedded(tmp_path, monkeypatch):
+    from app.core import db
+    from app.core.models_registry import import_all_models
+
+    monkeypatch.setenv("DATABASE_URL", f"sqlite:///{tmp_path / 'app.db'}")
+    monkeypatch.setenv("DATA_DIR", str(tmp_path))
+    monkeypatch.setenv("JOB_HEARTBEAT_S", "1")
+    monkeypatch.setenv("JOB_STALE_AFTER_S", "1")
+    monkeypatch.delenv("BROKER_URL", raising=False)
+    db.reset_engine()
+    import_all_models()
+    db.Base.metadata.create_all(db.get_engine())
+    from app.labs import service as labs
+
+    with db.session_scope() as s:
+        lab_id = labs.create_lab(s, "optimisation-unit").id
+    yield lab_id
+    db.reset_engine()
+
+
+class Ctx:
+    """A ChunkContext for in-process runs (same fields the job system passes)."""
+
+    def __init__(self, session, lab_id, job_id, chunk_index):
+        self.session, self.lab_id, self.job_id, self.chunk_index = session, lab_id, job_id, chunk_index
+        self.messages: list[str] = []
+
+    def check_cancelled(self):
+        return None
+
+    def report(self, message):
+        self.messages.append(message)
+
+
+def _make_study(lab_id, **body):
+    from app.core.db import session_scope
+    from app.optimisation import service
+
+    with session_scope() as s:
+        study = service.create_study(s, lab_id, {"n_trials": 12, "lanes": 2, "trials_per_chunk": 3, "seed": 1,
+                                                 "n_startup_trials": 4, **body})
+        return study.id, list(study.job_ids)
+
+
+def _run(lab_id, study_id, job_id, lane, chunk_index, n_trials):
+    from app.core.db import session_scope
+    from app.optimisation import engine
+
+    with session_scope() as s:
+        ctx = Ctx(s, lab_id, job_id, chunk_index)
+        out = engine.run_lane_chunk(ctx, OptimisationParams(study_id=study_id, lane=lane), {"n_trials": n_trials},
+                                    simulate=closed_form_shot)
+    return out, ctx
+
+
+def _rows(study_id):
+    from app.core.db import session_scope
+    from app.optimisation.models import OptimisationDesign
+
+    with session_scope() as s:
+        return list(s.execute(select(OptimisationDesign.trial_number, OptimisationDesign.lane,
+                                     OptimisationDesign.chunk_index, OptimisationDesign.feasible,
+                                     OptimisationDesign.objective_0)
+                              .where(OptimisationDesign.study_id == study_id)))
+
+
+def _optuna_study(study_id):
+    from app.core.db import session_scope
+    from app.optimisation import engine
+    from app.optimisation.models import OptimisationStudy
+
+    with session_scope() as s:
+        name = s.get(OptimisationStudy, study_id).optuna_study_name
+    return optuna.load_study(study_name=name, storage=engine.get_storage())
+
+
+def test_lane_quota_splits_exactly():
+    from app.optimisation.engine import lane_quota
+
+    for n in (1, 7, 40, 1001):
+        for lanes in (1, 2, 3, 16):
+            quotas = [lane_quota(n, lanes, k) for k in range(lanes)]
+            assert sum(quotas) == n and max(quotas) - min(quotas) <= 1
+
+
+def test_split_cuts_each_lane_into_chunks(embedded):
+    from app.core.db import session_scope
+    from app.jobs.models import JobChunk
+
+    study_id, job_ids = _make_study(embedded, n_trials=11, lanes=2, trials_per_chunk=4)
+    with session_scope() as s:
+        specs = [[c.spec["n_trials"] for c in s.scalars(select(JobChunk).where(JobChunk.job_id == j)
+                                                         .order_by(JobChunk.chunk_index))] for j in job_ids]
+    assert specs == [[4, 2], [4, 1]]
+
+
+def test_chunk_runs_its_quota_and_a_rerun_asks_for_nothing(embedded):
+    study_id, job_ids = _make_study(embedded)
+    out, ctx = _run(embedded, study_id, job_ids[0], 0, 0, 3)
+    assert len(out["trial_numbers"]) == 3
+    assert out["trial_numbers"][0] == 0, "the enqueued baseline variables are trial 0"
+    assert ctx.messages and ctx.messages[-1].startswith("3/12 trials")
+    again, _ = _run(embedded, study_id, job_ids[0], 0, 0, 3)
+    assert again["trial_numbers"] == out["trial_numbers"]
+    study = _optuna_study(study_id)
+    assert len(study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))) == 3
+
+
+def test_a_full_study_has_exactly_n_rows_equal_to_the_finished_trials(embedded):
+    study_id, job_ids = _make_study(embedded)
+    for lane in (0, 1):
+        for chunk in (0, 1):
+            _run(embedded, study_id, job_ids[lane], lane, chunk, 3)
+    rows = _rows(study_id)
+    numbers = sorted(r.trial_number for r in rows)
+    assert len(rows) == 12 and len(set(numbers)) == 12
+    complete = _optuna_study(study_id).get_trials(states=(optuna.trial.TrialState.COMPLETE,))
+    assert sorted(t.number for t in complete) == numbers
+    from app.core.db import session_scope
+    from app.optimisation import service
+
+    with session_scope() as s:
+        summary = service.summary(s, embedded, study_id)
+        best = service.best_designs(s, embedded, study_id, 1)[0]
+        profiles = service.profiles(s, embedded, study_id, 2)
+    base_spin = summary["rows"][0]["backspin_rpm"]
+    assert summary["trials_done"] == 12 and summary["rows"][0]["design"] == "baseline"
+    assert best["feasible"] and best["responses"]["backspin_rpm"] <= base_spin
+    assert best["responses"]["backspin_rpm"] == min(r.objective_0 for r in rows if r.feasible)
+    assert len(profiles["best"]) == 2 and len(profiles["baseline"]["ei_nm2"]) == len(profiles["best"][0]["ei_nm2"])
+    assert len(summary["thesis_table10"]) == 7 and summary["thesis_table10"][0]["backspin_rpm"] == 2551
+
+
+def test_a_trial_told_but_not_stored_is_recovered_without_a_new_evaluation(embedded):
+    from app.core.db import session_scope
+    from app.optimisation.models import OptimisationDesign
+
+    study_id, job_ids = _make_study(embedded)
+    out, _ = _run(embedded, study_id, job_ids[0], 0, 0, 3)
+    lost = out["trial_numbers"][1]
+    with session_scope() as s:
+        s.execute(delete(OptimisationDesign).where(OptimisationDesign.study_id == study_id,
+                                                   OptimisationDesign.trial_number == lost))
+    again, _ = _run(embedded, study_id, job_ids[0], 0, 0, 3)
+    assert again["trial_numbers"] == out["trial_numbers"]
+    assert len(_optuna_study(study_id).trials) == 3
+
+
+def test_a_dead_workers_trial_is_failed_and_retried(embedded):
+    study_id, job_ids = _make_study(embedded)
+    study = _optuna_study(study_id)
+    from app.optimisation import engine
+
+    orphan = study.ask()  # trial 0 (the enqueued baseline), left RUNNING as by a killed worker
+    from app.physics.designs import ThesisTubeParameterisation
+
+    for v in ThesisTubeParameterisation().variables():
+        orphan.suggest_float(v.name, v.low, v.high)
+    engine.get_storage().record_heartbeat(orphan._trial_id)
+    time.sleep(3.5)  # grace period: 3 heartbeats of 1 s
+    _run(embedded, study_id, job_ids[0], 0, 0, 3)
+    trials = _optuna_study(study_id).trials
+    assert trials[0].state == optuna.trial.TrialState.FAIL
+    retried = [t for t in trials if t.system_attrs.get("failed_trial") == 0]
+    assert retried and retried[0].state == optuna.trial.TrialState.COMPLETE
+    assert retried[0].params == trials[0].params
+    assert len(_rows(study_id)) == 3
+
+
+def test_several_objectives_give_a_pareto_front(embedded):
+    from app.core.db import session_scope
+    from app.optimisation import service
+
+    study_id, job_ids = _make_study(embedded, n_trials=8, lanes=1, trials_per_chunk=8, population_size=4,
+                                    objectives=[{"name": "backspin_rpm"}, {"name": "launch_window_deg"}])
+    _run(embedded, study_id, job_ids[0], 0, 0, 8)
+    with session_scope() as s:
+        front = service.pareto_front(s, embedded, study_id)
+    values = np.array([d["objective_values"] for d in front["items"]])
+    assert front["directions"] == ["minimize", "minimize"] and len(values) >= 1
+    for i, v in enumerate(values):
+        others = np.delete(values, i, axis=0)
+        assert not np.any(np.all(others <= v, axis=1) & np.any(others < v, axis=1)), "a front member is dominated"
+
+
+def test_nondominated_mask_respects_directions():
+    from app.optimisation.service import nondominated_mask
+
+    vals = np.array([[1.0, 5.0], [2.0, 4.0], [3.0, 3.0], [2.5, 4.5], [1.0, 6.0]])
+    assert nondominated_mask(vals, ["minimize", "minimize"]).tolist() == [True, True, True, False, False]
+    assert nondominated_mask(vals, ["minimize", "maximize"]).tolist() == [False, False, False, False, True]
+
+
+def test_bounds_are_422s_naming_the_field(embedded, monkeypatch):
+    from app.core.settings import get_settings
+    from app.optimisation.service import validate_study
+    from app.shafts.errors import InputError
+
+    monkeypatch.setenv("MAX_TRIALS_PER_STUDY", "50")
+    get_settings.cache_clear()
+    with pytest.raises(InputError) as err:
+        validate_study({"n_trials": 51})
+    assert err.value.loc == ("body", "n_trials")
+    with pytest.raises(InputError) as err:
+        validate_study({"n_trials": 10, "swings": [{"head_speed_mph": 100, "downswing_s": 5.0}]})
+    assert err.value.loc == ("body", "swings", 0, "downswing_s")
+    with pytest.raises(InputError) as err:
+        validate_study({"n_trials": 10, "swings": [{"head_speed_mph": 300}]})
+    assert err.value.loc == ("body", "swings", 0, "head_speed_mph")
+    with pytest.raises(InputError) as err:
+        validate_study({"n_trials": 10, "objectives": [{"name": "smash"}]})
+    assert err.value.loc[:4] == ("body", "objectives", 0, "name")
+    assert validate_study(StudyIn(n_trials=10)).n_trials == 10
+
+
+def test_storage_targets_keep_optuna_apart():
+    from app.optimisation.engine import optuna_storage_target
+
+    url, kwargs = optuna_storage_target("postgresql+psycopg://u@h/db")
+    assert url == "postgresql+psycopg://u@h/db" and "search_path=optuna" in kwargs["connect_args"]["options"]
+    url, kwargs = optuna_storage_target("sqlite:////tmp/x/shaftlab.db")
+    assert url == "sqlite:////tmp/x/shaftlab.db.optuna.db" and kwargs["connect_args"]["timeout"] == 60
+
+
+def test_rows_count_matches_func_count(embedded):
+    """count_chunk_rows is what bounds a chunk: check it against a plain count."""
+    from app.core.db import session_scope
+    from app.optimisation import engine
+    from app.optimisation.models import OptimisationDesign
+
+    study_id, job_ids = _make_study(embedded)
+    _run(embedded, study_id, job_ids[1], 1, 1, 2)
+    with session_scope() as s:
+        n = s.scalar(select(func.count()).where(OptimisationDesign.study_id == study_id,
+                                                OptimisationDesign.lane == 1))
+    assert n == 2 == engine.count_chunk_rows(study_id, 1, 1)
+    assert engine.count_chunk_rows(study_id, 1, 0) == 0
