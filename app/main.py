@@ -16,6 +16,7 @@ from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
+from sqlalchemy.exc import DataError
 
 from app.core.limits import RequestLimits
 from app.core.settings import get_settings
@@ -58,6 +59,15 @@ def _install_error_handlers(app: FastAPI) -> None:
                 err.pop("input")
             detail.append(_json_safe(err))
         return JSONResponse({"detail": detail}, status_code=422)
+
+    # A number a route did not bound (e.g. an id beyond 64 bits) reaching the driver is still the
+    # client's bad input: answer 422 rather than 500.  Routes should bound their ids themselves.
+    @app.exception_handler(OverflowError)
+    @app.exception_handler(DataError)
+    async def _out_of_range(request: Request, exc: Exception) -> JSONResponse:
+        return JSONResponse({"detail": [{"loc": ["request"], "type": "out_of_range",
+                                         "msg": f"a value in the request is out of range for the database "
+                                                f"({type(exc).__name__})"}]}, status_code=422)
 
     @app.exception_handler(InputError)
     async def _input_error(_request: Request, exc: InputError) -> JSONResponse:

@@ -169,10 +169,16 @@ async def run_backend(kind: str, args: argparse.Namespace) -> dict:
                 return await client.post("/api/v1/shafts/upload", **upload_form(10_000 + i))
 
             await closed_loop(base, headers, args.clients, 5, get)  # warm-up: connections, caches
+            # One client first: the cost of a request without queueing, beside the loaded figure.
+            get1_lat, get1_wall = await closed_loop(base, headers, 1, args.gets * 2, get)
+            up1_lat, up1_wall = await closed_loop(base, headers, 1, args.uploads * 2, upload)
             get_lat, get_wall = await closed_loop(base, headers, args.clients, args.gets, get)
             up_lat, up_wall = await closed_loop(base, headers, args.clients, args.uploads, upload)
-            return {"db": kind, "get": get_lat, "get_rps": len(get_lat) / get_wall,
-                    "upload": up_lat, "upload_rps": len(up_lat) / up_wall}
+            return {"db": kind,
+                    "runs": [("GET", 1, get1_lat, get1_wall, TARGET_GET_P95_MS),
+                             ("upload", 1, up1_lat, up1_wall, TARGET_UPLOAD_P95_MS),
+                             ("GET", args.clients, get_lat, get_wall, TARGET_GET_P95_MS),
+                             ("upload", args.clients, up_lat, up_wall, TARGET_UPLOAD_P95_MS)]}
         finally:
             if proc is not None:
                 proc.terminate()
@@ -187,18 +193,19 @@ def main() -> int:
     parser.add_argument("--uploads", type=int, default=10, help="uploads per client")
     parser.add_argument("--db", default="sqlite,postgresql")
     args = parser.parse_args()
+    load_before = os.getloadavg()[0]
     rows = [asyncio.run(run_backend(kind, args)) for kind in args.db.split(",")]
     ms = 1e3
-    print(f"\n{args.clients} concurrent clients, closed loop, uvicorn (1 process) on loopback; "
-          f"load average before/after: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} cores")
-    print(f"{'db':<11} {'request':<8} {'n':>5} {'p50 ms':>8} {'p95 ms':>8} {'p99 ms':>8} {'req/s':>8} "
-          f"{'target p95':>11} {'p95/target':>11}")
+    print(f"\nclosed loop, uvicorn (1 process) on loopback, clients in this process; {os.cpu_count()} cores; "
+          f"1-min load average before {load_before:.2f}, after {os.getloadavg()[0]:.2f}")
+    print(f"{'db':<11} {'request':<8} {'clients':>7} {'n':>5} {'p50 ms':>8} {'p95 ms':>8} {'p99 ms':>8} "
+          f"{'req/s':>7} {'target p95':>11} {'p95/target':>11}")
     for row in rows:
-        for name, lat, rps, target in (("GET", row["get"], row["get_rps"], TARGET_GET_P95_MS),
-                                       ("upload", row["upload"], row["upload_rps"], TARGET_UPLOAD_P95_MS)):
+        for name, clients, lat, wall, target in row["runs"]:
             p95 = percentile(lat, 95) * ms
-            print(f"{row['db']:<11} {name:<8} {len(lat):>5} {statistics.median(lat) * ms:>8.1f} {p95:>8.1f} "
-                  f"{percentile(lat, 99) * ms:>8.1f} {rps:>8.0f} {target:>8.0f} ms {p95 / target:>11.2f}")
+            print(f"{row['db']:<11} {name:<8} {clients:>7} {len(lat):>5} {statistics.median(lat) * ms:>8.1f} "
+                  f"{p95:>8.1f} {percentile(lat, 99) * ms:>8.1f} {len(lat) / wall:>7.0f} {target:>8.0f} ms "
+                  f"{p95 / target:>11.2f}")
     return 0
 
 

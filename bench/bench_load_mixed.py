@@ -138,7 +138,9 @@ async def one_request(client: httpx.AsyncClient, headers: dict[str, str], rng: r
 async def drive(base_url: str, keys: list[str], seeds: list[int], duration_s: float, rec: Recorder,
                 seed: int) -> int:
     deadline = time.monotonic() + duration_s
-    limits = httpx.Limits(max_connections=len(keys), max_keepalive_connections=len(keys))
+    # Drop idle connections before uvicorn does (its keep-alive timeout is 5 s): reusing one the
+    # server is closing at that moment is a client-side race, not a server error.
+    limits = httpx.Limits(max_connections=len(keys), max_keepalive_connections=len(keys), keepalive_expiry=2.0)
     async with httpx.AsyncClient(base_url=base_url, timeout=60.0, limits=limits) as client:
 
         async def loop(key: str, index: int) -> int:

@@ -23,11 +23,20 @@ def should_embed(settings: Settings | None = None) -> bool:
     return settings.embedded_worker and not settings.broker_url
 
 
+def _die_with_parent() -> None:
+    """Linux: the worker gets SIGTERM if ``serve`` dies without stopping it (e.g. SIGKILL)."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        pr_set_pdeathsig = 1
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(pr_set_pdeathsig, signal.SIGTERM)
+
+
 def start(concurrency: int = 1, extra_env: dict[str, str] | None = None) -> subprocess.Popen:
     """Start ``shaftlab worker`` as a child process (its own process group, so it can be stopped whole)."""
     env = {**os.environ, **(extra_env or {})}
     cmd = [sys.executable, "-m", "app.cli", "worker", "--concurrency", str(concurrency)]
-    return subprocess.Popen(cmd, env=env, start_new_session=True)
+    return subprocess.Popen(cmd, env=env, start_new_session=True, preexec_fn=_die_with_parent)
 
 
 def stop(proc: subprocess.Popen, timeout_s: float = 15.0) -> int | None:

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Path
 from pydantic import BaseModel
 
 from app.analyses import service
@@ -15,6 +15,7 @@ from app.shafts.errors import InputError
 from app.shafts.schemas import UtcDatetime
 
 router = APIRouter(prefix="/api/v1/shafts", tags=["analyses"])
+ShaftId = Annotated[int, Path(ge=1, le=2**31 - 1, description="Shaft id")]
 
 
 class AnalysisOut(BaseModel):
@@ -29,7 +30,7 @@ class AnalysisOut(BaseModel):
 
 @router.get("/{shaft_id}/analysis", response_model=AnalysisOut,
             summary="Lab-test results (zonal cpm, kickpoints) of the shaft's latest measurement set")
-def get_analysis(shaft_id: int, session: SessionDep, principal: ReadPrincipal) -> AnalysisOut:
+def get_analysis(shaft_id: ShaftId, session: SessionDep, principal: ReadPrincipal) -> AnalysisOut:
     """Stored results of the thesis lab suite, computed and stored on first request."""
     try:
         measurement, analysis = service.latest_analysis(session, principal.lab_id, shaft_id)

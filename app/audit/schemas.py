@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
-from datetime import datetime
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict
+
+# Timestamps leave as UTC with an offset, also when SQLite hands them back naive.
+from app.shafts.schemas import UtcDatetime
 
 
 class AuditEventOut(BaseModel):
@@ -19,7 +21,7 @@ class AuditEventOut(BaseModel):
     resource_type: str
     resource_id: str | None
     details: dict[str, Any]
-    created_at: datetime
+    created_at: UtcDatetime
 
 
 class AuditPage(BaseModel):

@@ -67,8 +67,8 @@ class MachineOut(BaseModel):
 
 
 class CalibrationReadingIn(_ShaftOrProfile):
-    cantilever_mm: float = Field(gt=0, le=2000, description="Free length, tip to clamp (mm)")
-    measured_cpm: float = Field(gt=0, le=5000, description="The machine's reading (cpm)")
+    cantilever_mm: float = Field(ge=50, le=2000, description="Free length, tip to clamp (mm)")
+    measured_cpm: float = Field(ge=10, le=5000, description="The machine's reading (cpm)")
     tip_mass_g: float | None = Field(default=None, ge=0, le=1000, description="Tip weight (g); the machine's by default")
     clamp_diameter_mm: float | None = Field(default=None, gt=0, le=50,
                                             description="Shaft diameter at the clamp (mm), for the diameter law")
@@ -103,8 +103,8 @@ class CalibrationOut(BaseModel):
 
 
 class FrequencyReadingIn(_Strict):
-    cantilever_mm: float = Field(gt=0, le=2000, description="Free length, tip to clamp (mm)")
-    measured_cpm: float = Field(gt=0, le=5000)
+    cantilever_mm: float = Field(ge=50, le=2000, description="Free length, tip to clamp (mm)")
+    measured_cpm: float = Field(ge=10, le=5000)
     tip_mass_g: float | None = Field(default=None, ge=0, le=1000, description="Tip weight (g); the machine's, else 200")
 
 

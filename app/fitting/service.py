@@ -236,19 +236,35 @@ def list_calibrations(session: Session, lab_id: int, machine_id: int) -> list[Ca
 # --- inverse --------------------------------------------------------------------------------
 
 
+def _clamp_log_k_std(session: Session, machine: FrequencyMachine, lengths_mm: list[float]) -> list[float] | None:
+    """sd of ln k at each free length from the machine's latest calibration (its 95 % intervals)."""
+    latest = session.scalar(select(MachineCalibration).where(MachineCalibration.machine_id == machine.id)
+                            .order_by(MachineCalibration.id.desc()).limit(1))
+    if latest is None:
+        return None
+    rows = sorted(latest.result.get("clamp_stiffness_by_length", []), key=lambda r: r["cantilever_mm"])
+    if not rows:
+        return None
+    at = [r["cantilever_mm"] for r in rows]
+    sd = [math.log(r["high_95"] / r["clamp_stiffness_nm_per_rad"]) / 1.96 for r in rows]
+    return [float(v) for v in np.interp(lengths_mm, at, sd)]
+
+
+
 def inverse(session: Session, lab_id: int, data: InverseIn) -> dict[str, Any]:
     """EI profile with band from frequencies (see :func:`app.physics.fitting.inverse.estimate_profile`)."""
     machine_row = None if data.machine_id is None else get_machine(session, lab_id, data.machine_id)
     default_tip = machine_row.tip_mass_g if machine_row is not None else DEFAULT_TIP_MASS_G
     readings = [FrequencyReading(r.cantilever_mm, r.measured_cpm, default_tip if r.tip_mass_g is None else r.tip_mass_g)
                 for r in data.readings]
+    spread = None if machine_row is None else _clamp_log_k_std(session, machine_row, [r.cantilever_mm for r in readings])
     try:
         result = estimate_profile(
             readings, length_mm=data.length_in * MM_PER_IN, mass_kg=g_to_kg(data.mass_g),
             balance_point_mm=None if data.balance_point_in is None else data.balance_point_in * MM_PER_IN,
             machine=None if machine_row is None else machine_model_of(machine_row),
             clamp_diameter_mm=data.clamp_diameter_mm, sigma_cpm=data.sigma_cpm, spacing_mm=data.spacing_mm,
-            noise_bound_cpm=data.noise_bound_cpm)
+            noise_bound_cpm=data.noise_bound_cpm, clamp_log_k_std=spread)
     except ProfileError as err:
         raise _input_error(err, ("body",), rows_at=("body", "readings")) from None
     out = result.to_dict()
@@ -334,28 +350,30 @@ def matches(session: Session, lab_id: int, data: MatchIn, loc: tuple = ("body",)
     """Rank the lab's library against a shaft or an inline profile, with the evidence."""
     target, target_id = _target_profile(session, lab_id, data, loc)
     library, _ = lab_library(session, lab_id)
+    # The target's lab-test features, so every ranking also reports the frequency and
+    # kickpoint differences.
     target_cpm = target_kick = None
-    if data.by != "profile":
-        if target_id is not None and target_id in library.ids:
-            row = library.ids.index(target_id)
-            target_cpm, target_kick = library.zonal_cpm[row], library.kickpoint_mm[row]
-        elif target.length_mm >= _MIN_SUITE_LENGTH_MM:
-            suite = run_lab_suite_batch([target], _FEATURE_CONFIG)[0]
-            target_cpm = [z.cpm for z in suite.zonal]
-            target_kick = 1e3 * suite.buckling.max_deflection_from_tip_m
-        if target_cpm is None or not np.all(np.isfinite(target_cpm)):
-            raise InputError((*loc, "shaft_id" if target_id else "profile"),
-                             f"the target is shorter than the lab-test suite needs ({_MIN_SUITE_LENGTH_MM:.0f} mm); "
-                             "rank it by profile")
+    if target_id is not None and target_id in library.ids:
+        row = library.ids.index(target_id)
+        target_cpm, target_kick = library.zonal_cpm[row], library.kickpoint_mm[row]
+    elif target.length_mm >= _MIN_SUITE_LENGTH_MM:
+        suite = run_lab_suite_batch([target], _FEATURE_CONFIG)[0]
+        target_cpm = np.array([z.cpm for z in suite.zonal])
+        target_kick = 1e3 * suite.buckling.max_deflection_from_tip_m
+    known = target_cpm is not None and bool(np.all(np.isfinite(target_cpm)))
+    if data.by != "profile" and not known:
+        raise InputError((*loc, "shaft_id" if target_id else "profile"),
+                         f"the target is shorter than the lab-test suite needs ({_MIN_SUITE_LENGTH_MM:.0f} mm); "
+                         "rank it by profile")
     try:
         ranked = rank_library(library, target, by=data.by, tip_weight=data.tip_weight, butt_weight=data.butt_weight,
                               top=data.top, exclude_ids=[target_id] if target_id is not None else [],
-                              target_zonal_cpm=None if data.by != "frequency" else target_cpm,
-                              target_kickpoint_mm=None if data.by != "kickpoint" else target_kick)
+                              target_zonal_cpm=target_cpm if known else None,
+                              target_kickpoint_mm=target_kick if known else None)
     except ProfileError as err:
         raise _input_error(err, loc) from None
     target_out: dict[str, Any] = {"shaft_id": target_id, "profile": target.to_dict()}
-    if target_cpm is not None:
+    if known:
         target_out["zonal_cpm"] = [float(v) for v in target_cpm]
         target_out["kickpoint_mm"] = float(target_kick)
     return {"target": target_out, "by": data.by, "library_size": len(library),

@@ -33,6 +33,7 @@ from app.jobs.models import FINAL_STATES, Job, JobChunk
 log = logging.getLogger("shaftlab.jobs")
 
 TASK_NAME = "shaftlab.advance_job"
+PUBLISH_CONNECT_TIMEOUT_S = 1.0
 _PUBLISH_KEY = "shaftlab_jobs_to_publish"
 
 
@@ -105,14 +106,18 @@ def publish(job_ids: list[int]) -> list[int]:
 
     settings = get_settings()
     sent: list[int] = []
-    for job_id in job_ids:
-        try:
-            celery_app.send_task(TASK_NAME, args=[job_id], queue=settings.job_queue, retry=False)
-        except Exception as exc:  # kombu raises transport-specific errors; all mean "not sent"
-            log.warning("job %s not published (%s: %s); the reaper will publish it", job_id,
-                        type(exc).__name__, exc)
-            break
-        sent.append(job_id)
+    try:
+        # One connection attempt, no retry loop: a request must not wait for a broker that is down.
+        with celery_app.connection_for_write() as conn:
+            conn.ensure_connection(max_retries=1, interval_start=0, timeout=PUBLISH_CONNECT_TIMEOUT_S)
+            with conn.Producer() as producer:
+                for job_id in job_ids:
+                    celery_app.send_task(TASK_NAME, args=[job_id], queue=settings.job_queue, retry=False,
+                                         producer=producer)
+                    sent.append(job_id)
+    except Exception as exc:  # kombu raises transport-specific errors; all mean "not sent"
+        log.warning("jobs %s not published (%s: %s); the reaper will publish them",
+                    [j for j in job_ids if j not in sent], type(exc).__name__, exc)
     if sent:
         with session_scope() as s:
             s.execute(update(Job).where(Job.id.in_(sent)).values(published_at=utcnow()))

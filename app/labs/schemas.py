@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
-from datetime import datetime
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
+
+# Timestamps leave as UTC with an offset, also when SQLite hands them back naive.
+from app.shafts.schemas import UtcDatetime
 
 Role = Literal["admin", "fitter", "readonly"]
 Scope = Literal["read", "write", "jobs"]
@@ -32,7 +34,7 @@ class UserOut(BaseModel):
     username: str
     role: Role
     is_active: bool
-    created_at: datetime
+    created_at: UtcDatetime
 
 
 class ApiKeyBrief(BaseModel):
@@ -52,7 +54,7 @@ class MeOut(BaseModel):
 class LoginOut(MeOut):
     csrf_token: str = Field(description="Send as X-CSRF-Token on POST/PUT/PATCH/DELETE; also in the "
                                         "shaftlab_csrf cookie")
-    expires_at: datetime
+    expires_at: UtcDatetime
 
 
 class UserCreate(BaseModel):
@@ -87,9 +89,9 @@ class ApiKeyOut(BaseModel):
     scopes: list[Scope]
     role: Role
     created_by_user_id: int | None
-    created_at: datetime
-    last_used_at: datetime | None
-    revoked_at: datetime | None
+    created_at: UtcDatetime
+    last_used_at: UtcDatetime | None
+    revoked_at: UtcDatetime | None
 
 
 class ApiKeyCreated(ApiKeyOut):

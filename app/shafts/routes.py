@@ -6,11 +6,10 @@ commits, so a request is one transaction and a failure stores nothing.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, File, Form, Header, Query, Request, Response, UploadFile
+from fastapi import APIRouter, File, Form, Header, Path, Query, Request, Response, UploadFile
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse
 from pydantic import ValidationError
@@ -37,6 +36,10 @@ from app.shafts.schemas import (
 )
 
 router = APIRouter(prefix="/api/v1/shafts", tags=["shafts"])
+
+# Ids are 32-bit INTEGER columns on both databases; larger numbers are a 422, not a driver overflow.
+ShaftId = Annotated[int, Path(ge=1, le=2**31 - 1, description="Shaft id")]
+MeasurementId = Annotated[int, Path(ge=1, le=2**31 - 1, description="Measurement set id")]
 
 IdempotencyKeyHeader = Annotated[
     str | None,
@@ -214,12 +217,12 @@ def bulk_import(body: BulkImport, request: Request, session: SessionDep, princip
 
 
 @router.get("/{shaft_id}", response_model=ShaftOut, summary="Get a shaft")
-def get_shaft(shaft_id: int, session: SessionDep, principal: ReadPrincipal) -> ShaftOut:
-    return _released(session, service.shaft_out(session, service.get_shaft(session, principal.lab_id, shaft_id)))
+def get_shaft(shaft_id: ShaftId, session: SessionDep, principal: ReadPrincipal) -> ShaftOut:
+    return _released(session, service.get_shaft_out(session, principal.lab_id, shaft_id))
 
 
 @router.patch("/{shaft_id}", response_model=ShaftOut, summary="Change a shaft's metadata")
-def update_shaft(shaft_id: int, body: ShaftUpdate, session: SessionDep, principal: WritePrincipal) -> ShaftOut:
+def update_shaft(shaft_id: ShaftId, body: ShaftUpdate, session: SessionDep, principal: WritePrincipal) -> ShaftOut:
     shaft = service.update_shaft(session, principal.lab_id, shaft_id, body)
     out = service.shaft_out(session, shaft)
     session.commit()
@@ -227,14 +230,14 @@ def update_shaft(shaft_id: int, body: ShaftUpdate, session: SessionDep, principa
 
 
 @router.delete("/{shaft_id}", status_code=204, summary="Delete a shaft with its measurements and analyses")
-def delete_shaft(shaft_id: int, session: SessionDep, principal: WritePrincipal) -> Response:
+def delete_shaft(shaft_id: ShaftId, session: SessionDep, principal: WritePrincipal) -> Response:
     service.delete_shaft(session, principal.lab_id, shaft_id)
     session.commit()
     return Response(status_code=204)
 
 
 @router.get("/{shaft_id}/export", summary="Export one shaft: JSON (re-importable) or CSV of its latest EI points")
-def export_shaft(shaft_id: int, session: SessionDep, principal: ReadPrincipal,
+def export_shaft(shaft_id: ShaftId, session: SessionDep, principal: ReadPrincipal,
                  format: Literal["json", "csv"] = "json") -> Response:
     if format == "csv":
         return Response(service.export_shaft_csv(session, principal.lab_id, shaft_id), media_type="text/csv",
@@ -247,13 +250,13 @@ def export_shaft(shaft_id: int, session: SessionDep, principal: ReadPrincipal,
 
 @router.get("/{shaft_id}/measurements", response_model=list[MeasurementSummary],
             summary="The shaft's measurement sets, oldest first")
-def list_measurements(shaft_id: int, session: SessionDep, principal: ReadPrincipal) -> list[MeasurementSummary]:
+def list_measurements(shaft_id: ShaftId, session: SessionDep, principal: ReadPrincipal) -> list[MeasurementSummary]:
     return _released(session, service.list_measurements(session, principal.lab_id, shaft_id))
 
 
 @router.get("/{shaft_id}/measurements/{measurement_id}", response_model=MeasurementOut,
             summary="One measurement set with its points")
-def get_measurement(shaft_id: int, measurement_id: int, session: SessionDep,
+def get_measurement(shaft_id: ShaftId, measurement_id: MeasurementId, session: SessionDep,
                     principal: ReadPrincipal) -> MeasurementOut:
     m = service.get_measurement(session, principal.lab_id, shaft_id, measurement_id)
     return _released(session, service.measurement_out(m))
@@ -277,7 +280,7 @@ _MEASUREMENT_BODY = {
 @router.post("/{shaft_id}/measurements", status_code=201, response_model=MeasurementOut,
              openapi_extra=_MEASUREMENT_BODY,
              summary="Add a measurement set (JSON points or a CSV file); an external_id retry returns the original")
-async def add_measurement(shaft_id: int, request: Request, session: SessionDep, principal: WritePrincipal,
+async def add_measurement(shaft_id: ShaftId, request: Request, session: SessionDep, principal: WritePrincipal,
                           idempotency_key: IdempotencyKeyHeader = None) -> JSONResponse:
     content_type = request.headers.get("content-type", "").split(";")[0].strip().lower()
     parsed: ParsedCsv | None = None
@@ -296,7 +299,7 @@ async def add_measurement(shaft_id: int, request: Request, session: SessionDep, 
     elif content_type == "application/json":
         try:
             raw = await request.json()
-        except json.JSONDecodeError as exc:
+        except ValueError as exc:  # JSONDecodeError, or bytes that are not UTF-8
             raise InputError(("body",), f"invalid JSON: {exc}") from None
         try:
             measurement = MeasurementIn.model_validate(raw)

@@ -141,6 +141,17 @@ def shaft_out(session: Session, shaft: Shaft) -> ShaftOut:
     return _out(shaft, _measurement_stats(session, [shaft.id]).get(shaft.id))
 
 
+def get_shaft_out(session: Session, lab_id: int, shaft_id: int) -> ShaftOut:
+    """:func:`get_shaft` and :func:`shaft_out` in one query (plus the tags): the hot read path."""
+    count = select(func.count()).where(MeasurementSet.shaft_id == Shaft.id).scalar_subquery()
+    latest = select(func.max(MeasurementSet.id)).where(MeasurementSet.shaft_id == Shaft.id).scalar_subquery()
+    row = session.execute(select(Shaft, count, latest).where(Shaft.id == shaft_id, Shaft.lab_id == lab_id)).first()
+    if row is None:
+        raise NotFoundError("shaft", shaft_id)
+    shaft, n, latest_id = row
+    return _out(shaft, (n, latest_id) if n else None)
+
+
 def get_shaft(session: Session, lab_id: int, shaft_id: int) -> Shaft:
     """The lab's shaft ``shaft_id``; :class:`NotFoundError` for a missing or another lab's shaft."""
     shaft = session.scalar(select(Shaft).where(Shaft.id == shaft_id, Shaft.lab_id == lab_id))

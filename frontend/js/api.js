@@ -31,7 +31,9 @@ export class FieldError {
     if (this.row !== null && this.row !== undefined) where.push(`row ${this.row}`);
     if (this.column) where.push(`column ${this.column}`);
     else if (this.field) where.push(this.field);
-    return where.length ? `${capitalise(where.join(", "))}: ${this.message}` : this.message;
+    // Field names stay as the API spells them, so they can be searched for in the docs.
+    const text = where.join(", ");
+    return where.length ? `${text.startsWith("row") ? capitalise(text) : text}: ${this.message}` : this.message;
   }
 }
 

@@ -48,6 +48,7 @@ def test_calibrate_a_machine_then_build_out_and_match(page, live_server, shot):
     page.wait_for_selector("#cal-zone-table tbody tr")
     assert _chart_traces(page, "cal-chart") == 2
     assert len(page.query_selector_all("#cal-zone-table tbody tr")) == 4
+    page.wait_for_selector(f"#machines-table tr:has(td:text-is('{name}')) td:text-is('constant')")
     shot(page, "fitting-calibration", full_page=True)
     with live_server.api() as api:
         machine = next(m for m in api.get("/api/v1/machines").json() if m["name"] == name)
@@ -56,7 +57,6 @@ def test_calibrate_a_machine_then_build_out_and_match(page, live_server, shot):
 
     page.goto(f"/#/fitting/buildout?shaft={stiff['id']}")
     page.wait_for_selector("#bo-form")
-    page.click("[data-tool=buildout]")
     page.select_option("#bo-machine", str(machine["id"]))
     page.click("#bo-submit")
     page.wait_for_selector("#bo-flex")
@@ -66,17 +66,19 @@ def test_calibrate_a_machine_then_build_out_and_match(page, live_server, shot):
     assert len(page.query_selector_all("#bo-trim-table tbody tr")) >= 5
     shot(page, "fitting-buildout", full_page=True)
 
-    page.fill("#bo-playing-length", "70")
+    page.fill("#bo-playing-length", "59")
     page.fill("#bo-butt-trim", "")
     page.click("#bo-submit")
     page.wait_for_selector("#bo-result .error-panel")
-    assert "playing_length_in" in page.inner_text("#bo-result .error-panel")
+    assert "playing_length_in" in page.inner_text("#bo-result .error-panel").lower()
 
-    page.goto(f"/#/fitting/match?shaft={stiff['id']}")
+    page.click("[data-tool=match]")
     page.wait_for_selector("#match-form")
+    page.select_option("#match-shaft", str(stiff["id"]))
     page.click("#match-submit")
     page.wait_for_selector("#match-table tbody tr")
-    assert page.query_selector(f"#match-table tr[data-shaft-id='{soft['id']}']") is not None
+    row = page.query_selector(f"#match-table tr[data-shaft-id='{soft['id']}']")
+    assert row is not None and "cpm" in row.inner_text()
     assert _chart_traces(page, "match-overlay") >= 2
     shot(page, "fitting-match", full_page=True)
     assert not page.js_errors

@@ -18,16 +18,15 @@ def test_sweep_job_progress_reaches_100_percent_and_shows_its_result(page, live_
     page.select_option("#job-shaft_id", str(shaft["id"]))
     page.fill("#job-tip_trim_mm", "0, 0.5, 1")
     page.click("#job-start")
-    page.wait_for_selector("#jobs-table tbody tr")
-    row = page.locator("#jobs-table tbody tr").first
-    job_id = row.get_attribute("data-job-id")
+    job_id = page.locator("#job-started").get_attribute("data-job-id")
+    page.wait_for_selector(f"tr[data-job-id='{job_id}']")
     page.wait_for_function(
         f"document.querySelector(\"tr[data-job-id='{job_id}'] [role=progressbar]\")?.getAttribute('aria-valuenow') === '100'",
         timeout=120_000)
     assert page.locator(f"tr[data-job-id='{job_id}']").get_attribute("data-state") == "succeeded"
     assert "100 %" in page.inner_text(f"tr[data-job-id='{job_id}'] .progress-text")
     shot(page, "jobs")
-    page.click(f"tr[data-job-id='{job_id}'] a")
+    page.click(f"tr[data-job-id='{job_id}'] a[href='#/jobs/{job_id}']")
     page.wait_for_selector("#sweep-table tbody tr")
     assert page.locator("#sweep-table tbody tr").count() == 3
     page.wait_for_function("document.querySelector('#sweep-chart')?.data?.length === 4")
@@ -41,7 +40,7 @@ def test_cancel_a_running_job_from_the_list(page, live_server):
     page.fill("#job-chunks", "20")
     page.fill("#job-chunk_ms", "2000")
     page.click("#job-start")
-    page.wait_for_selector("#jobs-table tbody tr button[data-cancel]")
-    job_id = page.locator("#jobs-table tbody tr").first.get_attribute("data-job-id")
+    job_id = page.locator("#job-started").get_attribute("data-job-id")
+    page.wait_for_selector(f"button[data-cancel='{job_id}']")
     page.click(f"button[data-cancel='{job_id}']")
     page.wait_for_selector(f"tr[data-job-id='{job_id}'][data-state=cancelled]", timeout=60_000)

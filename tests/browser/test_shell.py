@@ -55,3 +55,38 @@ def test_sign_out_returns_to_the_login_page(browser, live_server):
     r = page.request.get(f"{live_server.base_url}/api/v1/auth/me")
     assert r.status == 401
     ctx.close()
+
+
+def test_js_step_profile_matches_the_physics_regions_mapping(page):
+    import numpy as np
+
+    from app.physics.profile import profile_from_points
+
+    position_mm = [125.0, 175.0, 260.0, 400.0, 975.0]
+    ei_nm2 = [29.0, 31.5, 40.0, 55.0, 101.5]
+    profile = profile_from_points(position_mm, ei_nm2, length_mm=1143.0, mass_kg=0.065)
+    x_mm = [float(x) for x in np.linspace(0.0, 1143.0, 97)] + [150.0, 217.5, 330.0, 687.5]
+    page.goto("/#/library")
+    js = page.evaluate("""async ([pos, ei, xs]) => {
+        const c = await import('/js/charts.js');
+        return {at: c.modelEiAt(pos, ei, xs), step: c.modelProfile(pos, ei, 1143, 'regions')};
+    }""", [position_mm, ei_nm2, x_mm])
+    assert js["at"] == pytest.approx(list(profile.ei_at(np.array(x_mm) / 1e3)))
+    assert js["step"]["xMm"][0] == 0 and js["step"]["xMm"][-1] == 1143
+    # The step's inner vertices are exactly the physics' band edges, each twice.
+    inner = sorted(set(js["step"]["xMm"][1:-1]))
+    assert inner == pytest.approx(list(profile.region_edges_m() * 1e3))
+
+
+def test_api_client_reads_fastapi_422_lists_with_rows_and_columns(page):
+    page.goto("/#/library")
+    parsed = page.evaluate("""async () => {
+        const api = await import('/js/api.js');
+        return api.parseDetail([
+            {loc: ['body', 'file'], row: 3, column: 'ei_nm2', msg: 'must be > 0'},
+            {loc: ['body', 'length_in'], msg: 'Input should be greater than 0'},
+            'plain words']).map(e => ({field: e.field, row: e.row, column: e.column, text: e.toString()}));
+    }""")
+    assert parsed[0] == {"field": "file", "row": 3, "column": "ei_nm2", "text": "Row 3, column ei_nm2: must be > 0"}
+    assert parsed[1]["field"] == "length_in" and parsed[1]["text"] == "length_in: Input should be greater than 0"
+    assert parsed[2]["text"] == "plain words"

@@ -18,6 +18,7 @@ def test_swing_two_shafts_shows_traces_numbers_and_trajectory(page, live_server,
     page.select_option("#swing-shaft-a", str(stiff["id"]))
     page.select_option("#swing-shaft-b", str(soft["id"]))
     page.fill("#swing-head-speed", "100")
+    shot(page, "swing-form")
     page.click("#swing-run")
     page.wait_for_selector("#swing-trajectory-chart[data-rendered], #swing-results .error-panel", timeout=120_000)
     errors = page.locator("#swing-results .error-panel")

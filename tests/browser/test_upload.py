@@ -101,3 +101,45 @@ def test_measured_frequencies_give_percent_error_per_zone_rigid_and_spring(page,
     assert len(annotations) == 4 and all("spring" in a for a in annotations)
     shot(page, "shaft-measured-frequencies", full_page=True)
     assert not page.js_errors
+
+
+def test_a_metadata_error_from_the_api_is_shown_on_its_field(page):
+    page.goto("/#/upload")
+    page.set_input_files("#upload-file", str(SAMPLE_CSV))
+    page.wait_for_function("document.querySelector('#upload-preview-chart')?.data?.length === 2")
+    fill_metadata(page, "Too heavy")
+    page.fill("#field-mass_g", "600")
+    page.click("#upload-save")
+    page.wait_for_selector("#field-mass_g[aria-invalid=true]")
+    assert "500" in page.inner_text("#error-mass_g")  # the API's bound, in its words
+    assert page.get_attribute("#field-name", "aria-invalid") is None
+    assert "#/upload" in page.url
+
+
+def test_pasted_rows_preview_follows_the_typed_length(page):
+    page.goto("/#/upload")
+    page.fill("#upload-paste", "position_in;ei_lbf_in2\n5;10000\n10;12000\n20;18000\n")
+    page.click("#upload-use-paste")
+    page.wait_for_function("document.querySelector('#upload-preview-chart')?.data?.length === 2")
+    page.fill("#field-length_in", "44")
+    page.dispatch_event("#field-length_in", "change")
+    page.wait_for_function(
+        "Math.max(...document.querySelector('#upload-preview-chart').data[0].x) > 43.9")
+    points = page.evaluate("document.querySelector('#upload-preview-chart').data[1]")
+    assert points["x"] == pytest.approx([5, 10, 20])
+    assert points["y"] == pytest.approx([10000, 12000, 18000])
+
+
+def test_dropping_a_file_on_the_drop_zone_previews_it(page):
+    page.goto("/#/upload")
+    page.wait_for_selector("#upload-dropzone")
+    text = SAMPLE_CSV.read_text()
+    page.evaluate("""(text) => {
+        const dt = new DataTransfer();
+        dt.items.add(new File([text], 'dropped.csv', {type: 'text/csv'}));
+        const zone = document.querySelector('#upload-dropzone');
+        zone.dispatchEvent(new DragEvent('dragover', {dataTransfer: dt, bubbles: true, cancelable: true}));
+        zone.dispatchEvent(new DragEvent('drop', {dataTransfer: dt, bubbles: true, cancelable: true}));
+    }""", text)
+    page.wait_for_function("document.querySelector('#upload-preview-chart')?.data?.length === 2")
+    assert page.inner_text("#upload-source").startswith("dropped.csv: 18 data rows")

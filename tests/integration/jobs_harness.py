@@ -79,17 +79,15 @@ class Backend:
         proc.wait(timeout=10)
 
     def stop_all(self) -> None:
+        """SIGKILL every worker this backend started: the database is the truth, so a test needs no
+        graceful shutdown (a warm one waits seconds for the pool child to exit)."""
         for proc in self.workers:
             if proc.poll() is None:
                 try:
-                    os.killpg(proc.pid, signal.SIGTERM)
-                    proc.wait(timeout=10)
-                except (subprocess.TimeoutExpired, ProcessLookupError):
-                    try:
-                        os.killpg(proc.pid, signal.SIGKILL)
-                    except ProcessLookupError:
-                        pass
-                    proc.wait(timeout=5)
+                    os.killpg(proc.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+                proc.wait(timeout=10)
         self.workers.clear()
 
     def logs(self) -> str:

@@ -124,3 +124,47 @@ def test_login_is_audited(client):
     assert login.status_code == 200
     events = client.get("/api/v1/audit").json()["items"]
     assert events[0]["action"] == "auth.login" and events[0]["actor"].startswith("user:")
+
+
+def test_every_successful_state_change_is_audited(client):
+    """Generic over the routing table: any POST/PUT/PATCH/DELETE that answers 2xx leaves an event.
+
+    Compute-only POSTs (declared with ``ReadPrincipal``) are exempt; so are login and logout,
+    which are audited by their own test above. Resources and bodies come from test_cross_lab.
+    """
+    from test_auth_keys import principal_guards
+    from test_cross_lab import BODY_OVERRIDES, Lab, api_routes, request_body
+
+    from app.core.security import require_read
+
+    lab = Lab(client, "audited")
+    spec = client.app.openapi()
+    by_path = {getattr(r, "path", None): r for r in _route_objects(client.app)}
+    overrides = {**BODY_OVERRIDES, ("POST", "/api/v1/jobs"): {"kind": "probe", "params": {}},
+                 ("POST", "/api/v1/optimisation"): {"n_trials": 2, "lanes": 1}}
+    routes = [r for r in api_routes(client.app) if r[0] in ("POST", "PUT", "PATCH", "DELETE")
+              and r[1] not in ("/api/v1/auth/login", "/api/v1/auth/logout")]
+    routes.sort(key=lambda r: (r[0] == "DELETE", len(r[2])))  # deletes last: they remove what others use
+    unaudited, exercised = [], 0
+    for method, path, params in routes:
+        route = next((r for r in _route_objects(client.app) if getattr(r, "path", None) == path
+                      and method in (getattr(r, "methods", None) or ())), by_path.get(path))
+        if principal_guards(route) <= {require_read}:
+            continue
+        body = overrides.get((method, path), request_body(spec, method, path))
+        url = path.format(**{p: lab.id_of(p) for p in params})
+        before = count_events(lab.lab_id)
+        r = client.request(method, url, headers=lab.headers, json=body)
+        if 200 <= r.status_code < 300:
+            exercised += 1
+            if count_events(lab.lab_id) <= before:
+                unaudited.append(f"{method} {path}")
+    assert exercised >= 5, exercised
+    assert not unaudited, f"state changes without an audit event: {unaudited}"
+
+
+def _route_objects(app):
+    from fastapi import routing as fastapi_routing
+
+    iter_contexts = getattr(fastapi_routing, "iter_route_contexts", None)
+    return list(iter_contexts(app.routes) if iter_contexts else app.routes)

@@ -112,6 +112,11 @@ def _machine(lab: Lab) -> int:
     return lab.post("/api/v1/machines", {"name": f"{lab.name}-{MARK}-machine"})["id"]
 
 
+def _study(lab: Lab) -> int:
+    return lab.post("/api/v1/optimisation", {"name": f"{lab.name}-{MARK}-study", "n_trials": 2, "lanes": 1},
+                    expect=202)["id"]
+
+
 def _api_key(lab: Lab) -> int:
     return lab.post("/api/v1/lab/api-keys", {"name": f"{lab.name}-{MARK}-key", "scopes": ["read"]})["id"]
 
@@ -123,6 +128,7 @@ ID_FACTORIES: dict[str, Callable[[Lab], int]] = {
     "user_id": _user,
     "api_key_id": _api_key,
     "machine_id": _machine,
+    "study_id": _study,
 }
 
 

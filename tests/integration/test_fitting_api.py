@@ -89,6 +89,17 @@ def test_calibration_from_inline_profiles_recovers_clamp_and_is_used(api_client,
     assert got["machine_model"]["clamp_model"] == "constant" and got["calibration_count"] == 1
     assert got["latest_calibration_id"] == r.json()["id"] and got["calibrated_at"] is not None
     assert len(api_client.get(f"/api/v1/machines/{m['id']}/calibrations", headers=h).json()) == 1
+    # The calibrated machine's clamp, with its uncertainty, is used by the inverse.
+    truth = synthetic_library(1, seed=22)[0]
+    body = {"readings": [{"cantilever_mm": z, "measured_cpm": zonal_frequencies(truth, (z,), 0.2, 2500.0)[0].cpm}
+                         for z in ZONES_MM],
+            "length_in": truth.length_mm / MM_PER_IN, "mass_g": truth.mass_kg * 1e3,
+            "balance_point_in": truth.balance_point_mm / MM_PER_IN, "machine_id": m["id"]}
+    inv = api_client.post("/api/v1/fitting/inverse", json=body, headers=h)
+    assert inv.status_code == 200, inv.text
+    spread = inv.json()["clamp_log_k_std"]
+    assert len(spread) == 4 and all(0 < s < 0.1 for s in spread)
+    assert inv.json()["max_check_error_cpm"] <= 1.0
 
 
 def test_calibration_from_stored_shaft_frequencies(api_client, lab_key):
@@ -189,3 +200,44 @@ def test_buildout_with_calibrated_machine_and_table(api_client, lab_key):
     assert bad.status_code == 422 and bad.json()["detail"][0]["loc"] == ["body", "playing_length_in"]
     chart = api_client.get("/api/v1/fitting/flex-chart", headers=h)
     assert chart.status_code == 200 and chart.json()["bands"][3]["flex"] == "S"
+
+
+def _diff_table(diff) -> str | None:
+    """The table an alembic autogenerate difference is about."""
+    if isinstance(diff, list):  # column modifications
+        return diff[0][2]
+    if diff[0] in ("add_column", "remove_column"):
+        return diff[2]
+    obj = diff[1]
+    return getattr(obj, "name", None) if diff[0] in ("add_table", "remove_table") else obj.table.name
+
+
+@pytest.mark.parametrize("kind", ["sqlite", pytest.param("postgresql", marks=pytest.mark.pg)])
+def test_fitting_migration_matches_models_and_downgrades(fresh_database, kind):
+    from alembic.autogenerate import compare_metadata
+    from alembic.migration import MigrationContext
+    from sqlalchemy import create_engine, inspect
+
+    from app.core.db import Base
+    from app.core.migrate import downgrade, upgrade
+    from app.core.models_registry import import_all_models
+
+    tables = {"frequency_machines", "machine_calibrations"}
+    import_all_models()
+    with fresh_database(kind) as url:
+        upgrade(url, "0005_fitting")
+        engine = create_engine(url)
+        try:
+            assert tables <= set(inspect(engine).get_table_names())
+            with engine.connect() as conn:
+                ctx = MigrationContext.configure(conn, opts={"compare_type": True, "render_as_batch": True})
+                diffs = [d for d in compare_metadata(ctx, Base.metadata) if _diff_table(d) in tables]
+            assert diffs == []
+        finally:
+            engine.dispose()
+        downgrade(url, "0004_audit")
+        engine = create_engine(url)
+        try:
+            assert not tables & set(inspect(engine).get_table_names())
+        finally:
+            engine.dispose()

@@ -106,7 +106,7 @@ def test_upload_queues_its_analysis(api_client, lab_key):
     jobs = api_client.get("/api/v1/jobs", params={"kind": "analysis"}, headers=lab_key.headers).json()
     assert jobs["total"] == 1
     job = jobs["items"][0]
-    assert job["state"] == "queued" and job["params"] == {"measurement_id": shaft["latest_measurement_id"]}
+    assert job["state"] == "queued" and job["params"]["measurement_id"] == shaft["latest_measurement_id"]
     assert job["progress_total"] == 1
 
 
@@ -148,3 +148,29 @@ def test_broker_down_submission_and_upload_succeed_then_reaper_publishes(api_cli
     assert all(_published_at(i) is not None for i in ids)
     queue_dir = celery_module.filesystem_folders(get_settings())["data"]
     assert len([f for f in os.listdir(queue_dir) if f.endswith(".msg")]) >= 2
+
+
+def test_cli_lists_watches_and_cancels(api_client, lab_key, app_env):
+    import subprocess
+    import sys
+
+    from app.core.db import session_scope
+    from app.labs.models import Lab
+
+    with session_scope() as s:
+        lab_name = s.get(Lab, lab_key.lab_id).name
+    job = _submit(api_client, lab_key, "probe", chunks=3).json()
+
+    def cli(*argv):
+        return subprocess.run([sys.executable, "-m", "app.cli", "jobs", "--lab", lab_name, *argv],
+                              capture_output=True, text=True, timeout=60, env=dict(os.environ))
+
+    listed = cli("list")
+    assert listed.returncode == 0, listed.stderr
+    assert f"#{job['id']} probe" in listed.stdout and "0/3" in listed.stdout and "queued" in listed.stdout
+    cancelled = cli("cancel", str(job["id"]))
+    assert cancelled.returncode == 0 and "cancelled" in cancelled.stdout
+    watched = cli("watch", str(job["id"]))
+    assert watched.returncode == 1 and "cancelled" in watched.stdout  # not a success
+    missing = cli("watch", "999999")
+    assert missing.returncode == 2 and "job_id: no job 999999" in missing.stderr

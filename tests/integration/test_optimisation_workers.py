@@ -97,8 +97,8 @@ def test_two_workers_find_a_feasible_design_with_less_backspin_than_the_baseline
         assert bad.status_code == 422 and bad.json()["detail"][0]["loc"] == ["body", "n_trials"]
         study = _submit(api, STUDY)
         assert study["state"] == "queued" and len(study["job_ids"]) == 2
-        seen = wait_for(lambda: (j := api.job(study["job_ids"][0]))["state"] == "running"
-                        and "trials" in j["message"] and j, 300, "a progress message")
+        seen = wait_for(lambda: (j := api.job(study["job_ids"][0]))["state"] in FINAL
+                        or (j["state"] == "running" and "trials" in j["message"]) and j, 300, "a progress message")
         assert f"/{N_TRIALS} trials" in seen["message"]
         final = _wait_final(api, study["id"], backend)
         assert final["state"] == "succeeded", backend.logs()
@@ -133,7 +133,9 @@ def test_kill9_of_one_worker_halfway_still_ends_with_exactly_n_trials(backend):
     backend.start_worker()
     with api_for_new_lab() as api:
         study = _submit(api, {**STUDY, "seed": 11})
-        wait_for(lambda: len(_stored_numbers(study["id"])) >= N_TRIALS // 2, 600, "half the trials", interval_s=0.2)
+        wait_for(lambda: len(_stored_numbers(study["id"])) >= N_TRIALS // 2
+                 or _study(api, study["id"])["state"] in FINAL, 600, "half the trials", interval_s=0.2)
+        assert _study(api, study["id"])["state"] not in FINAL, backend.logs()
         backend.kill9(victim)
         final = _wait_final(api, study["id"], backend)
         assert final["state"] == "succeeded", backend.logs()
@@ -147,8 +149,9 @@ def test_kill9_of_one_worker_halfway_still_ends_with_exactly_n_trials(backend):
         retried = [t for t in trials if t.system_attrs.get("failed_trial") in {f.number for f in failed}]
         states = {str(st): sum(t.state == st for t in trials) for st in optuna.trial.TrialState}
         assert failed and retried, f"the killed worker's running trial was failed by heartbeat and retried: {states}"
-        assert all(r.params == next(f for f in failed if f.number == r.system_attrs["failed_trial"]).params
-                   for r in retried)
+        for r in retried:
+            original = next(f for f in failed if f.number == r.system_attrs["failed_trial"])
+            assert r.params == original.params, (r.number, r.state, r.params, original.number, original.params)
         from app.core.db import session_scope
         from app.optimisation.models import OptimisationDesign
 

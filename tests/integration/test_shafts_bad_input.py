@@ -294,3 +294,16 @@ def test_shaft_too_short_for_the_lab_suite_is_422(api_client, lab_key, unchanged
     r2 = api_client.get(f"{API}/{r.json()['id']}/analysis", headers=lab_key.headers)
     assert r2.status_code == 422 and "longer than the shaft" in r2.json()["detail"][0]["msg"], r2.text
     api_client.delete(f"{API}/{r.json()['id']}", headers=lab_key.headers)
+
+
+@pytest.mark.parametrize("path", ["/2147483648", "/3351560900990855020421056561152", "/0", "/-1",
+                                  "/99999999999999999999/analysis", "/1/measurements/99999999999999999999"])
+def test_out_of_range_ids_are_422_not_5xx(api_client, lab_key, path):
+    r = api_client.get(API + path, headers=lab_key.headers)
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"][0] == "path"
+
+
+def test_json_body_that_is_not_utf8_is_422(api_client, lab_key, shaft, unchanged):
+    r = api_client.post(f"{API}/{shaft['id']}/measurements", content=b"}\xac\x01\x17",
+                        headers={**lab_key.headers, "Content-Type": "application/json"})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body"]

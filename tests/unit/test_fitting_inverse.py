@@ -59,6 +59,17 @@ def test_calibrated_clamp_is_used_and_ignoring_it_biases_the_profile():
     assert _rms_pct(with_clamp, truth) < 5.0
     # A rigid model explains a compliant machine's low readings with a softer shaft.
     assert _rms_pct(rigid, truth) > 2 * _rms_pct(with_clamp, truth)
+    # The clamp's own calibration uncertainty widens the band, never the other way.
+    unsure = estimate_profile(readings, length_mm=truth.length_mm, mass_kg=truth.mass_kg,
+                              balance_point_mm=truth.balance_point_mm, machine=machine, clamp_log_k_std=0.2)
+    assert np.all(unsure.log_ei_std >= with_clamp.log_ei_std - 1e-12)
+    assert np.interp(300.0, unsure.position_mm, unsure.log_ei_std) > 1.2 * np.interp(300.0, with_clamp.position_mm,
+                                                                                      with_clamp.log_ei_std)
+    assert unsure.to_dict()["clamp_log_k_std"] == [0.2] * 4
+    with pytest.raises(InverseError) as err:
+        estimate_profile(readings, length_mm=truth.length_mm, mass_kg=truth.mass_kg, machine=machine,
+                         clamp_log_k_std=[0.1, 0.1])
+    assert err.value.field == "clamp_log_k_std"
 
 
 def test_band_widens_where_the_data_do_not_reach():

@@ -177,6 +177,8 @@ def _check_readings(readings, clamp_model: str) -> list[CalibrationReading]:
             v = getattr(r, name)
             if not (isinstance(v, int | float) and math.isfinite(v)) or v < 0 or (v == 0 and not allow_zero):
                 raise CalibrationError(name, f"must be a finite number {'>=' if allow_zero else '>'} 0, got {v!r}", i)
+        if r.cantilever_mm < 50.0:
+            raise CalibrationError("cantilever_mm", f"must be at least 50 mm, got {r.cantilever_mm:g}", i)
         if r.cantilever_mm > r.profile.length_mm + 1e-9:
             raise CalibrationError(
                 "cantilever_mm", f"{r.cantilever_mm:g} mm is longer than the shaft ({r.profile.length_mm:g} mm)", i

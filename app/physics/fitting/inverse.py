@@ -56,6 +56,10 @@ _EPS_RIDGE = 1e-6
 # (50 mm)^2, the size of the bends of the taper families in physics-notes 1.
 DEFAULT_CURVATURE_PRIOR_SD_PER_M2 = 8.0
 _ALPHAS = 10.0 ** np.arange(6.0, -4.5, -0.5)
+# Shortest free length a machine clamps (mm); shorter would leave the model a stub.
+MIN_CANTILEVER_MM = 50.0
+# Bounds on ln EI (N m^2): 0.01 to 1e5, far outside any shaft, so only nonsense data reach them.
+_LOG_EI_BOUNDS = (math.log(1e-2), math.log(1e5))
 
 
 class InverseError(ProfileError):
@@ -96,6 +100,8 @@ class InverseResult:
         and the readings (cpm).
     profile : EIProfile
         The recovered profile (linear mapping), usable by every other model.
+    clamp_log_k_std : ndarray or None
+        sd of ln k per reading carried into the band (None: the clamp taken as exact).
     """
 
     position_mm: np.ndarray
@@ -114,6 +120,7 @@ class InverseResult:
     measured_cpm: np.ndarray
     discrepancy_met: bool
     profile: EIProfile
+    clamp_log_k_std: np.ndarray | None = None
 
     @property
     def max_check_error_cpm(self) -> float:
@@ -136,6 +143,7 @@ class InverseResult:
             "chi2": float(self.chi2),
             "sigma_cpm": float(self.sigma_cpm),
             "discrepancy_met": bool(self.discrepancy_met),
+            "clamp_log_k_std": None if self.clamp_log_k_std is None else fl(self.clamp_log_k_std),
             "max_check_error_cpm": self.max_check_error_cpm,
             "readings": [
                 {"cantilever_mm": float(r.cantilever_mm), "tip_mass_g": float(r.tip_mass_g),
@@ -163,6 +171,8 @@ def _check_inputs(readings, length_mm, mass_kg, balance_point_mm, sigma_cpm, spa
                 raise InverseError(name, f"must be a finite number > 0, got {v!r}", i)
         if r.cantilever_mm > length_mm:
             raise InverseError("cantilever_mm", f"{r.cantilever_mm:g} mm is longer than the shaft ({length_mm:g} mm)", i)
+        if r.cantilever_mm < MIN_CANTILEVER_MM:
+            raise InverseError("cantilever_mm", f"must be at least {MIN_CANTILEVER_MM:g} mm, got {r.cantilever_mm:g}", i)
     return readings
 
 
@@ -178,7 +188,7 @@ def estimate_profile(readings, *, length_mm: float, mass_kg: float, balance_poin
                      sigma_cpm: float = DEFAULT_SIGMA_CPM, spacing_mm: float = 50.0,
                      alpha: float | None = None,
                      curvature_prior_sd_per_m2: float = DEFAULT_CURVATURE_PRIOR_SD_PER_M2,
-                     noise_bound_cpm: float | None = 1.0) -> InverseResult:
+                     noise_bound_cpm: float | None = 1.0, clamp_log_k_std=None) -> InverseResult:
     """Estimate a smooth EI profile from zonal frequencies, mass and length.
 
     Parameters
@@ -204,6 +214,11 @@ def estimate_profile(readings, *, length_mm: float, mass_kg: float, balance_poin
     noise_bound_cpm : float or None
         Known bound of the reading error (cpm), +-1 cpm by default; the chosen profile
         must reproduce every reading within it.  None: chi^2 only.
+    clamp_log_k_std : float or sequence of float, optional
+        Standard deviation of ln k of the machine's clamp (from its calibration), one
+        value or one per reading.  The band then also carries the clamp's uncertainty:
+        ``k_i = k_hat_i exp(s_i delta)`` with ``delta ~ N(0, 1)`` shared by all readings
+        (one calibration), marginalised in the linearised posterior.
 
     Returns
     -------
@@ -254,7 +269,9 @@ def estimate_profile(readings, *, length_mm: float, mass_kg: float, balance_poin
             _, j = forward(c)
             return np.vstack([j / sigma_cpm, sa * d2, se * np.eye(m)])
 
-        fit = least_squares(fun, c0, jac=jac, method="trf", x_scale=1.0, xtol=1e-10, ftol=1e-10, max_nfev=100)
+        c0 = np.clip(c0, _LOG_EI_BOUNDS[0] + 1e-9, _LOG_EI_BOUNDS[1] - 1e-9)
+        fit = least_squares(fun, c0, jac=jac, bounds=_LOG_EI_BOUNDS, method="trf", x_scale=1.0, xtol=1e-10,
+                            ftol=1e-10, max_nfev=100)
         chi2 = float(np.sum(fit.fun[:n] ** 2))
         return fit.x, chi2
 
@@ -278,6 +295,8 @@ def estimate_profile(readings, *, length_mm: float, mass_kg: float, balance_poin
                 break
             chosen, chi2 = float(a), chi2_try
     c_best = c
+    if not np.isfinite(chi2):
+        raise InverseError("readings", "no EI profile reproduces these readings")
     cpm_fit, j = forward(c_best)
     jw = j / sigma_cpm
     jtj = jw.T @ jw
@@ -286,8 +305,20 @@ def estimate_profile(readings, *, length_mm: float, mass_kg: float, balance_poin
     # says nothing about how curved a real shaft may be.
     alpha_band = min(chosen, 1.0 / (curvature_prior_sd_per_m2 * (spacing_mm / 1e3) ** 2) ** 2)
     h = jtj + alpha_band * d2.T @ d2 + _EPS_RIDGE * np.eye(m)
-    cov = np.linalg.inv(h)
-    sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    log_k_sd = _clamp_spread(clamp_log_k_std, settings)
+    if np.any(log_k_sd > 0):
+        _, _, dcpm_dk = model.evaluate(np.exp(c_best))
+        ks = np.array([0.0 if st.clamp_stiffness_nm_per_rad is None else st.clamp_stiffness_nm_per_rad for st in settings])
+        j_delta = dcpm_dk * ks * log_k_sd / sigma_cpm
+        full = np.zeros((m + 1, m + 1))
+        full[:m, :m] = h
+        full[:m, m] = full[m, :m] = jw.T @ j_delta
+        full[m, m] = j_delta @ j_delta + 1.0
+        cov = np.linalg.inv(full)[:m, :m]
+    else:
+        cov = np.linalg.inv(h)
+    # Capped at 10 (a factor e^20 band), which only unmeasured ends of nonsense data reach.
+    sd = np.minimum(np.sqrt(np.clip(np.diag(cov), 0.0, None)), 10.0)
     resolution = np.clip(np.diag(cov @ jtj), 0.0, 1.0)
     ei = np.exp(c_best)
     profile = EIProfile(x_mm, ei, length_mm, mass_kg, balance_point_mm, "linear")
@@ -301,7 +332,23 @@ def estimate_profile(readings, *, length_mm: float, mass_kg: float, balance_poin
         log_ei_std=sd, resolution=resolution, observed_mask=x_mm <= longest + 1e-9, alpha=chosen, chi2=chi2,
         sigma_cpm=float(sigma_cpm), readings=readings, fitted_cpm=cpm_fit, check_cpm=check, measured_cpm=meas,
         discrepancy_met=bool(met), profile=profile,
+        clamp_log_k_std=None if clamp_log_k_std is None else log_k_sd,
     )
+
+
+def _clamp_spread(clamp_log_k_std, settings) -> np.ndarray:
+    """Per-reading sd of ln k (0 for rigid clamps), checked."""
+    n = len(settings)
+    if clamp_log_k_std is None:
+        return np.zeros(n)
+    sd = np.asarray(clamp_log_k_std, dtype=float)
+    if sd.ndim == 0:
+        sd = np.full(n, float(sd))
+    if sd.shape != (n,) or not np.all(np.isfinite(sd)) or np.any(sd < 0):
+        raise InverseError("clamp_log_k_std", f"needs one finite value >= 0, or {n} (one per reading)")
+    rigid = np.array([st.clamp_stiffness_nm_per_rad is None for st in settings])
+    sd[rigid] = 0.0
+    return sd
 
 
 def _consistent(chi2: float, max_residual_cpm: float, n: int, noise_bound_cpm: float | None) -> bool:
@@ -317,4 +364,5 @@ def _start(model: ZonalModel, meas: np.ndarray, m: int) -> np.ndarray:
     """
     cpm, _, _ = model.evaluate(np.full(m, 50.0))
     ratio = float(np.mean(meas / cpm))
-    return np.full(m, math.log(50.0 * ratio**2))
+    log_ei = math.log(50.0) + 2.0 * math.log(max(ratio, 1e-12))
+    return np.full(m, min(max(log_ei, _LOG_EI_BOUNDS[0]), _LOG_EI_BOUNDS[1]))

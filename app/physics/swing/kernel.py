@@ -18,11 +18,11 @@ def _cross(a0, a1, a2, b0, b1, b2):
 
 
 @njit(cache=True)
-def mass_and_force(q, qd, la, arm_inertia, grav, mass, rho0, phi, rot2, rot3, g_fore, twist, k_el, d_el):
+def mass_and_force(q, qd, la, arm_inertia, roll_inertia, grav, mass, rho0, phi, rot2, rot3, g_fore, twist, k_el, d_el):
     """Mass matrix ``M(q)`` and force ``F(q, q')`` (no drive torques); see robot.py's docstring.
 
     Parameters are the club model's arrays (``ClubModel``), the arm length ``la`` (m), the arm's
-    rotary inertia (kg m^2), gravity in club coordinates ``grav`` (m/s^2), and the elastic
+    rotary inertia and the roll mechanism's (kg m^2), gravity in club coordinates ``grav`` (m/s^2), and the elastic
     stiffness and damping matrices.
     """
     n = q.shape[0]
@@ -42,32 +42,44 @@ def mass_and_force(q, qd, la, arm_inertia, grav, mass, rho0, phi, rot2, rot3, g_
     od0, od1, od2 = 0.0, gammad * wz * cg, -gammad * wz * sg
     hc = -la * phid * phid
     hc0, hc1, hc2 = hc * cb, -hc * cg * sb, hc * sg * sb
-    jac = np.zeros((3, n))
+    # Sums over the points, from which M and F follow (the rigid columns of every point's Jacobian
+    # are u + a x rho with the same u, a for all points):
+    # s0 = sum m, s1 = sum m rho, s2 = sum m rho rho^T, f0 = sum f, fx = sum rho x f,
+    # se = sum m E, sxe = sum m rho x E, fe = sum E^T f, mee = sum m E^T E.
+    s0 = 0.0
+    s1 = np.zeros(3)
+    s2 = np.zeros((3, 3))
+    f0 = np.zeros(3)
+    fx = np.zeros(3)
+    se = np.zeros((3, ne))
+    sxe = np.zeros((3, ne))
+    fe = np.zeros(ne)
+    mee = np.zeros((ne, ne))
+    ej = np.zeros((3, ne))
     gx2 = np.zeros(m)
     gx3 = np.zeros(m)
     gd2 = np.zeros(m)
     gd3 = np.zeros(m)
     for p in range(npts):
-        # Elastic part of the position and its Jacobian.
         r0, r1, r2 = rho0[p, 0], rho0[p, 1], rho0[p, 2]
-        w = 0.0
         fd = 0.0
         if ne > 0:
             for i in range(m):
-                s2 = 0.0
-                s3 = 0.0
+                s2_ = 0.0
+                s3_ = 0.0
                 t2 = 0.0
                 t3 = 0.0
                 for j in range(m):
                     g = g_fore[p, i, j]
-                    s2 += g * q[3 + j]
-                    s3 += g * q[3 + m + j]
+                    s2_ += g * q[3 + j]
+                    s3_ += g * q[3 + m + j]
                     t2 += g * qd[3 + j]
                     t3 += g * qd[3 + m + j]
-                gx2[i] = s2
-                gx3[i] = s3
+                gx2[i] = s2_
+                gx3[i] = s3_
                 gd2[i] = t2
                 gd3[i] = t3
+            w = 0.0
             for i in range(m):
                 w += 0.5 * (gx2[i] * q[3 + i] + gx3[i] * q[3 + m + i])
                 fd += gd2[i] * qd[3 + i] + gd3[i] * qd[3 + m + i]
@@ -85,55 +97,98 @@ def mass_and_force(q, qd, la, arm_inertia, grav, mass, rho0, phi, rot2, rot3, g_
             r1 += twist[p, 1] * psi
             r2 += twist[p, 2] * psi
             for i in range(m):
-                jac[0, 3 + i] = rot2[p, 0, i] - gx2[i]
-                jac[1, 3 + i] = rot2[p, 1, i] + phi[p, i]
-                jac[2, 3 + i] = rot2[p, 2, i]
-                jac[0, 3 + m + i] = rot3[p, 0, i] - gx3[i]
-                jac[1, 3 + m + i] = rot3[p, 1, i]
-                jac[2, 3 + m + i] = rot3[p, 2, i] + phi[p, i]
-            jac[0, n - 1] = twist[p, 0]
-            jac[1, n - 1] = twist[p, 1]
-            jac[2, n - 1] = twist[p, 2]
-        # Rigid columns.
-        x0, x1, x2 = _cross(c30, c31, c32, r0, r1, r2)
-        jac[0, 0] = ap0 + x0
-        jac[1, 0] = ap1 + x1
-        jac[2, 0] = ap2 + x2
-        jac[0, 1] = x0
-        jac[1, 1] = x1
-        jac[2, 1] = x2
-        jac[0, 2] = 0.0
-        jac[1, 2] = -r2
-        jac[2, 2] = r1
-        # Elastic velocity and the acceleration at q'' = 0.
+                ej[0, i] = rot2[p, 0, i] - gx2[i]
+                ej[1, i] = rot2[p, 1, i] + phi[p, i]
+                ej[2, i] = rot2[p, 2, i]
+                ej[0, m + i] = rot3[p, 0, i] - gx3[i]
+                ej[1, m + i] = rot3[p, 1, i]
+                ej[2, m + i] = rot3[p, 2, i] + phi[p, i]
+            ej[0, ne - 1] = twist[p, 0]
+            ej[1, ne - 1] = twist[p, 1]
+            ej[2, ne - 1] = twist[p, 2]
         v0 = 0.0
         v1 = 0.0
         v2 = 0.0
-        for k in range(3, n):
-            v0 += jac[0, k] * qd[k]
-            v1 += jac[1, k] * qd[k]
-            v2 += jac[2, k] * qd[k]
+        for k in range(ne):
+            v0 += ej[0, k] * qd[3 + k]
+            v1 += ej[1, k] * qd[3 + k]
+            v2 += ej[2, k] * qd[3 + k]
         a0, a1, a2 = _cross(od0, od1, od2, r0, r1, r2)
         y0, y1, y2 = _cross(om0, om1, om2, r0, r1, r2)
         z0, z1, z2 = _cross(om0, om1, om2, y0, y1, y2)
         u0, u1, u2 = _cross(om0, om1, om2, v0, v1, v2)
-        acc0 = hc0 + a0 + z0 + 2.0 * u0 - fd
-        acc1 = hc1 + a1 + z1 + 2.0 * u1
-        acc2 = hc2 + a2 + z2 + 2.0 * u2
         mp = mass[p]
-        f0 = mp * (grav[0] - acc0)
-        f1 = mp * (grav[1] - acc1)
-        f2 = mp * (grav[2] - acc2)
-        for i in range(n):
-            ji0, ji1, ji2 = jac[0, i], jac[1, i], jac[2, i]
-            force[i] += ji0 * f0 + ji1 * f1 + ji2 * f2
-            mi0, mi1, mi2 = mp * ji0, mp * ji1, mp * ji2
-            for j in range(i, n):
-                big_m[i, j] += mi0 * jac[0, j] + mi1 * jac[1, j] + mi2 * jac[2, j]
+        fp0 = mp * (grav[0] - (hc0 + a0 + z0 + 2.0 * u0 - fd))
+        fp1 = mp * (grav[1] - (hc1 + a1 + z1 + 2.0 * u1))
+        fp2 = mp * (grav[2] - (hc2 + a2 + z2 + 2.0 * u2))
+        s0 += mp
+        s1[0] += mp * r0
+        s1[1] += mp * r1
+        s1[2] += mp * r2
+        s2[0, 0] += mp * r0 * r0
+        s2[0, 1] += mp * r0 * r1
+        s2[0, 2] += mp * r0 * r2
+        s2[1, 1] += mp * r1 * r1
+        s2[1, 2] += mp * r1 * r2
+        s2[2, 2] += mp * r2 * r2
+        f0[0] += fp0
+        f0[1] += fp1
+        f0[2] += fp2
+        c0, c1, c2 = _cross(r0, r1, r2, fp0, fp1, fp2)
+        fx[0] += c0
+        fx[1] += c1
+        fx[2] += c2
+        for j in range(ne):
+            e0, e1_, e2_ = ej[0, j], ej[1, j], ej[2, j]
+            se[0, j] += mp * e0
+            se[1, j] += mp * e1_
+            se[2, j] += mp * e2_
+            c0, c1, c2 = _cross(r0, r1, r2, e0, e1_, e2_)
+            sxe[0, j] += mp * c0
+            sxe[1, j] += mp * c1
+            sxe[2, j] += mp * c2
+            fe[j] += e0 * fp0 + e1_ * fp1 + e2_ * fp2
+            me0, me1, me2 = mp * e0, mp * e1_, mp * e2_
+            for k in range(j, ne):
+                mee[j, k] += me0 * ej[0, k] + me1 * ej[1, k] + me2 * ej[2, k]
+    s2[1, 0] = s2[0, 1]
+    s2[2, 0] = s2[0, 2]
+    s2[2, 1] = s2[1, 2]
+    tr2 = s2[0, 0] + s2[1, 1] + s2[2, 2]
+    # Rigid columns: (u, a) = (a_perp, c3) for the arm, (0, c3) for the wrist, (0, e1) for the roll.
+    uu = np.zeros((3, 3))
+    aa = np.zeros((3, 3))
+    uu[0, 0], uu[0, 1], uu[0, 2] = ap0, ap1, ap2
+    aa[0, 0], aa[0, 1], aa[0, 2] = c30, c31, c32
+    aa[1, 0], aa[1, 1], aa[1, 2] = c30, c31, c32
+    aa[2, 0] = 1.0
+    for r in range(3):
+        ur0, ur1, ur2 = uu[r, 0], uu[r, 1], uu[r, 2]
+        ar0, ar1, ar2 = aa[r, 0], aa[r, 1], aa[r, 2]
+        xr0, xr1, xr2 = _cross(ar0, ar1, ar2, s1[0], s1[1], s1[2])
+        sa0 = s2[0, 0] * ar0 + s2[0, 1] * ar1 + s2[0, 2] * ar2
+        sa1 = s2[1, 0] * ar0 + s2[1, 1] * ar1 + s2[1, 2] * ar2
+        sa2 = s2[2, 0] * ar0 + s2[2, 1] * ar1 + s2[2, 2] * ar2
+        for c in range(r, 3):
+            us0, us1, us2 = uu[c, 0], uu[c, 1], uu[c, 2]
+            as0, as1, as2 = aa[c, 0], aa[c, 1], aa[c, 2]
+            xs0, xs1, xs2 = _cross(as0, as1, as2, s1[0], s1[1], s1[2])
+            big_m[r, c] = (s0 * (ur0 * us0 + ur1 * us1 + ur2 * us2)
+                           + ur0 * xs0 + ur1 * xs1 + ur2 * xs2 + us0 * xr0 + us1 * xr1 + us2 * xr2
+                           + (ar0 * as0 + ar1 * as1 + ar2 * as2) * tr2 - (as0 * sa0 + as1 * sa1 + as2 * sa2))
+        force[r] = ur0 * f0[0] + ur1 * f0[1] + ur2 * f0[2] + ar0 * fx[0] + ar1 * fx[1] + ar2 * fx[2]
+        for j in range(ne):
+            big_m[r, 3 + j] = (ur0 * se[0, j] + ur1 * se[1, j] + ur2 * se[2, j]
+                               + ar0 * sxe[0, j] + ar1 * sxe[1, j] + ar2 * sxe[2, j])
+    for j in range(ne):
+        force[3 + j] = fe[j]
+        for k in range(j, ne):
+            big_m[3 + j, 3 + k] = mee[j, k]
     for i in range(n):
         for j in range(i + 1, n):
             big_m[j, i] = big_m[i, j]
     big_m[0, 0] += arm_inertia
+    big_m[2, 2] += roll_inertia
     for i in range(ne):
         s = 0.0
         for j in range(ne):
@@ -190,15 +245,15 @@ def solve_partitioned(big_m, force, prescribed, qdd_prescribed):
 
 
 @njit(cache=True)
-def accelerations(q, qd, la, arm_inertia, grav, mass, rho0, phi, rot2, rot3, g_fore, twist, k_el, d_el,
+def accelerations(q, qd, la, arm_inertia, roll_inertia, grav, mass, rho0, phi, rot2, rot3, g_fore, twist, k_el, d_el,
                   prescribed, qdd_prescribed, tau_applied):
     """One call for :func:`mass_and_force` plus :func:`solve_partitioned` (one dispatch per evaluation).
 
     Returns ``(qdd, tau)``: accelerations, and the applied torques of the free joints plus the
     constraint torques of the prescribed ones.
     """
-    big_m, force = mass_and_force(q, qd, la, arm_inertia, grav, mass, rho0, phi, rot2, rot3, g_fore, twist,
-                                  k_el, d_el)
+    big_m, force = mass_and_force(q, qd, la, arm_inertia, roll_inertia, grav, mass, rho0, phi, rot2, rot3,
+                                  g_fore, twist, k_el, d_el)
     force += tau_applied
     qdd, tau_p = solve_partitioned(big_m, force, prescribed, qdd_prescribed)
     return qdd, tau_p + tau_applied
@@ -242,3 +297,187 @@ def face_centre_x(q, r_plane, hub, la, lf, tip_phi, tip_slope, g_tip, fc):
     hx0 = la * np.cos(phi)
     hx1 = la * np.sin(phi)
     return hub[0] + r_plane[0, 0] * (x0 + hx0) + r_plane[0, 1] * (x1 + hx1) + r_plane[0, 2] * y2
+
+
+# ---- the whole downswing, compiled --------------------------------------------------------------
+# Drive parameters, packed by robot.pack_drive(): indices into the float vector ``dp``.
+D_KIND, D_T, D_RATE, D_UPEAK, D_REND, D_PHI0, D_BETA0, D_GAMMA0, D_TREL, D_HOLDK, D_HOLDC, D_RAMP, D_SCALE, \
+    D_TROLL = range(14)
+
+
+@njit(cache=True)
+def _smooth(u):
+    if u <= 0.0:
+        return 0.0, 0.0, 0.0
+    if u >= 1.0:
+        return 1.0, 0.0, 0.0
+    return u * u * (3.0 - 2.0 * u), 6.0 * u * (1.0 - u), 6.0 - 12.0 * u
+
+
+@njit(cache=True)
+def _arm_shape(u, up, r):
+    if u <= 0.0:
+        return 0.0, 0.0, 0.0
+    if u <= up:
+        a = np.pi * u / up
+        return 0.5 * (1.0 - np.cos(a)), 0.5 * (u - up / np.pi * np.sin(a)), 0.5 * np.pi / up * np.sin(a)
+    b_up = 0.5 * up
+    w = 1.0 - up
+    if u <= 1.0:
+        a = np.pi * (u - up) / w
+        return (r + (1.0 - r) * 0.5 * (1.0 + np.cos(a)),
+                b_up + r * (u - up) + (1.0 - r) * 0.5 * ((u - up) + w / np.pi * np.sin(a)),
+                -(1.0 - r) * 0.5 * np.pi / w * np.sin(a))
+    return r, b_up + r * w + (1.0 - r) * 0.5 * w + r * (u - 1.0), 0.0
+
+
+@njit(cache=True)
+def _curve(ts, vs, t):
+    if t <= ts[0]:
+        return vs[0]
+    for k in range(1, ts.shape[0]):
+        if t <= ts[k]:
+            if ts[k] > ts[k - 1]:
+                return vs[k - 1] + (vs[k] - vs[k - 1]) * (t - ts[k - 1]) / (ts[k] - ts[k - 1])
+            return vs[k]
+    return vs[ts.shape[0] - 1]
+
+
+@njit(cache=True)
+def drive(t, q, qd, dp, curves, presc, qdd_p, tau):
+    """Joint drive at time t (the compiled twin of robot._Drive.joints); fills the output arrays and
+    imposes the prescribed joints on ``q, qd`` in place."""
+    for i in range(q.shape[0]):
+        presc[i] = False
+        qdd_p[i] = 0.0
+        tau[i] = 0.0
+    big_t = dp[D_T]
+    if dp[D_KIND] == 0.0:
+        u = t / big_t
+        b, bint, bd = _arm_shape(u, dp[D_UPEAK], dp[D_REND])
+        presc[0] = True
+        q[0] = dp[D_PHI0] + dp[D_RATE] * big_t * bint
+        qd[0] = dp[D_RATE] * b
+        qdd_p[0] = dp[D_RATE] * bd / big_t
+        if dp[D_HOLDK] < 0.0:
+            if t < dp[D_TREL]:
+                presc[1] = True
+                q[1] = dp[D_BETA0]
+                qd[1] = 0.0
+        else:
+            if dp[D_RAMP] > 0.0:
+                fade = 1.0 - _smooth((t - dp[D_TREL]) / dp[D_RAMP])[0]
+            else:
+                fade = 0.0 if t >= dp[D_TREL] else 1.0
+            tau[1] = -fade * (dp[D_HOLDK] * (q[1] - dp[D_BETA0]) + dp[D_HOLDC] * qd[1])
+        h, hd, hdd = _smooth(u)
+        presc[2] = True
+        q[2] = dp[D_GAMMA0] * (1.0 - h)
+        qd[2] = -dp[D_GAMMA0] * hd / big_t
+        qdd_p[2] = -dp[D_GAMMA0] * hdd / (big_t * big_t)
+    else:
+        k = dp[D_SCALE]
+        tau[0] = k * _curve(curves[0], curves[1], t)
+        if t < dp[D_TREL]:
+            presc[1] = True
+            q[1] = dp[D_BETA0]
+            qd[1] = 0.0
+        else:
+            tau[1] = k * _curve(curves[2], curves[3], t)
+        if t < dp[D_TROLL]:
+            presc[2] = True
+            q[2] = dp[D_GAMMA0]
+            qd[2] = 0.0
+        else:
+            tau[2] = k * _curve(curves[4], curves[5], t)
+
+
+@njit(cache=True)
+def _gravity_c(q, zp):
+    th, gamma = q[0] + q[1], q[2]
+    x = np.cos(th) * zp[0] + np.sin(th) * zp[1]
+    y = -np.sin(th) * zp[0] + np.cos(th) * zp[1]
+    z = zp[2]
+    g = np.empty(3)
+    g[0] = x
+    g[1] = np.cos(gamma) * y + np.sin(gamma) * z
+    g[2] = -np.sin(gamma) * y + np.cos(gamma) * z
+    return g
+
+
+@njit(cache=True)
+def _acc(t, q, qd, dp, curves, model, zp, la, arm_i, roll_i):
+    mass, rho0, phi, rot2, rot3, g_fore, twist, k_el, d_el = model
+    n = q.shape[0]
+    presc = np.zeros(n, dtype=np.bool_)
+    qdd_p = np.zeros(n)
+    tau = np.zeros(n)
+    drive(t, q, qd, dp, curves, presc, qdd_p, tau)
+    return accelerations(q, qd, la, arm_i, roll_i, _gravity_c(q, zp), mass, rho0, phi, rot2, rot3, g_fore, twist,
+                         k_el, d_el, presc, qdd_p, tau)
+
+
+@njit(cache=True)
+def rk4_step(t, q, qd, h, dp, curves, model, zp, la, arm_i, roll_i):
+    """One RK4 step (the compiled twin of robot._rk4); returns the new ``q, qd``."""
+    n = q.shape[0]
+    q1 = q.copy()
+    v1 = qd.copy()
+    a1, _ = _acc(t, q1, v1, dp, curves, model, zp, la, arm_i, roll_i)
+    hh = 0.5 * h
+    q2 = q1 + hh * v1
+    v2 = v1 + hh * a1
+    a2, _ = _acc(t + hh, q2, v2, dp, curves, model, zp, la, arm_i, roll_i)
+    q3 = q1 + hh * v2
+    v3 = v1 + hh * a2
+    a3, _ = _acc(t + hh, q3, v3, dp, curves, model, zp, la, arm_i, roll_i)
+    q4 = q1 + h * v3
+    v4 = v1 + h * a3
+    a4, _ = _acc(t + h, q4, v4, dp, curves, model, zp, la, arm_i, roll_i)
+    qn = q1 + h / 6.0 * (v1 + 2.0 * v2 + 2.0 * v3 + v4)
+    vn = v1 + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    presc = np.zeros(n, dtype=np.bool_)
+    qdd_p = np.zeros(n)
+    tau = np.zeros(n)
+    drive(t + h, qn, vn, dp, curves, presc, qdd_p, tau)
+    return qn, vn
+
+
+@njit(cache=True)
+def integrate(q, qd, h, t_stop, t_release, dp, curves, model, zp, la, arm_i, roll_i, geo, store):
+    """Step until the face centre crosses x = 0 in the lower half of the plane, or ``t_stop``.
+
+    ``geo = (r_plane, hub, lf, tip_phi, tip_slope, g_tip, fc)``.  Returns ``(hit, t, q, qd, x, steps,
+    states)``: the state at the start of the crossing step (or at the end), the face x there, and,
+    with ``store``, every state ``[t, q, qd]`` passed through (else an empty array).
+    """
+    r_plane, hub, lf, tip_phi, tip_slope, g_tip, fc = geo
+    n = q.shape[0]
+    max_steps = int(t_stop / h) + 3
+    states = np.zeros((max_steps + 1 if store else 0, 1 + 2 * n))
+    t = 0.0
+    x_prev = face_centre_x(q, r_plane, hub, la, lf, tip_phi, tip_slope, g_tip, fc)
+    steps = 0
+    while t < t_stop - 1e-12:
+        step = min(h, t_stop - t)
+        if t < t_release and t_release < t + step - 1e-12:
+            step = t_release - t
+        qn, vn = rk4_step(t, q, qd, step, dp, curves, model, zp, la, arm_i, roll_i)
+        if store:
+            states[steps, 0] = t
+            states[steps, 1:1 + n] = q
+            states[steps, 1 + n:] = qd
+        x_new = face_centre_x(qn, r_plane, hub, la, lf, tip_phi, tip_slope, g_tip, fc)
+        if x_prev < 0.0 <= x_new and qn[0] + qn[1] > -0.5 * np.pi:
+            return True, t, q, qd, x_prev, steps, states[:steps + 1]
+        for i in range(n):
+            if not np.isfinite(qn[i]):
+                return False, t, q, qd, x_prev, -1, states[:steps + 1]
+        q, qd, t = qn, vn, t + step
+        x_prev = x_new
+        steps += 1
+    if store:
+        states[steps, 0] = t
+        states[steps, 1:1 + n] = q
+        states[steps, 1 + n:] = qd
+    return False, t, q, qd, x_prev, steps, states[:steps + 1]

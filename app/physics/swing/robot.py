@@ -99,6 +99,10 @@ class RobotSwing:
     arm_length_m, arm_inertia_kg_m2 : float
         Hub-to-wrist length and the arm's rotary inertia about the hub (its gravity is taken as
         balanced by the robot).
+    roll_inertia_kg_m2 : float
+        Rotary inertia of the hands / roll mechanism about the shaft axis.  The shaft's points lie on
+        that axis, so without it a free roll and the head's twist would be the same motion (a
+        singular mass matrix).
     plane_angle_deg : float or None
         Swing-plane inclination to the ground; None = the head's lie angle.
     wrist_cock_deg : float
@@ -124,7 +128,9 @@ class RobotSwing:
     gravity : bool
         Include gravity.
     dt_s : float
-        RK4 step.
+        RK4 step.  With the default three modes per plane the stiffest motion (the free hinge with
+        the shaft's third mode, ~280 Hz at rest and higher under centripetal tension) needs
+        <= 0.5 ms; tests/unit/test_swing.py checks convergence.
     max_time_s : float
         Stop without impact after this long.
     """
@@ -137,6 +143,7 @@ class RobotSwing:
     arm_end_rate_fraction: float = 1.0
     arm_length_m: float = 0.62
     arm_inertia_kg_m2: float = 1.15
+    roll_inertia_kg_m2: float = 2.0e-3
     plane_angle_deg: float | None = None
     wrist_cock_deg: float = 90.0
     wrist_release_s: float = 0.14
@@ -151,7 +158,7 @@ class RobotSwing:
     roll_release_s: float = 10.0
     damping_ratio: float = 0.01
     gravity: bool = True
-    dt_s: float = 1.0e-3
+    dt_s: float = 5.0e-4
     max_time_s: float = 0.8
 
     def __post_init__(self) -> None:
@@ -168,6 +175,8 @@ class RobotSwing:
         _req(_fin(self.arm_length_m) and 0.3 <= self.arm_length_m <= 1.2, "arm_length_m", "must be 0.3-1.2 m")
         _req(_fin(self.arm_inertia_kg_m2) and 0.0 <= self.arm_inertia_kg_m2 <= 20.0,
              "arm_inertia_kg_m2", "must be 0-20 kg m^2")
+        _req(_fin(self.roll_inertia_kg_m2) and 1e-5 <= self.roll_inertia_kg_m2 <= 1.0,
+             "roll_inertia_kg_m2", "must be 1e-5 to 1 kg m^2")
         if self.plane_angle_deg is not None:
             _req(_fin(self.plane_angle_deg) and 30.0 <= self.plane_angle_deg <= 80.0,
                  "plane_angle_deg", "must be 30-80 deg")
@@ -290,6 +299,21 @@ def _skew(a) -> np.ndarray:
 _SKEW_E1_T = _skew((1.0, 0.0, 0.0)).T
 
 
+def pack_drive(swing: RobotSwing) -> tuple[np.ndarray, tuple]:
+    """The drive as the flat parameter vector and load curves of :func:`kernel.drive`."""
+    phi0, beta0, gamma0 = swing.initial_angles()
+    hold = -1.0 if swing.wrist_hold_stiffness_nm_per_rad is None else swing.wrist_hold_stiffness_nm_per_rad
+    dp = np.array([0.0 if swing.drive == "prescribed" else 1.0, swing.downswing_time_s, swing.arm_rate_rad_s,
+                   swing.arm_peak_fraction, swing.arm_end_rate_fraction, phi0, beta0, gamma0, swing.wrist_release_s,
+                   hold, swing.wrist_hold_damping_nms_per_rad, swing.wrist_release_ramp_s, swing.moment_scale,
+                   swing.roll_release_s])
+    curves = []
+    for name in ("arm_moment_nm", "wrist_moment_nm", "roll_moment_nm"):
+        pts = np.array(getattr(swing, name), dtype=float)
+        curves += [np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1])]
+    return dp, tuple(curves)
+
+
 def _rot_z(a: float) -> np.ndarray:
     c, s = math.cos(a), math.sin(a)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -330,15 +354,24 @@ class SwingSystem:
             zeta = swing.damping_ratio
             d[:m, :m] = np.diag(2 * zeta * w)  # modes are mass-normalised on the clamped beam
             d[m:2 * m, m:2 * m] = np.diag(2 * zeta * w)
-            e1 = np.array([1.0, 0.0, 0.0])
             head = slice(-club.n_head_points, None)
             i_twist = float(np.sum(self.mass[head] * np.sum((club.rho0[head] @ _SKEW_E1_T) ** 2, axis=1)))
             d[-1, -1] = 2 * zeta * math.sqrt(club.k_twist_nm_per_rad * i_twist)
         self.k_el = k
         self.d_el = d
+        self.model = (self.mass, club.rho0, club.phi, club.rot2, club.rot3, club.g_fore, club.twist, self.k_el,
+                      self.d_el)
+        self.dp, self.curves = pack_drive(swing)
         # Hub placed so that at phi = beta = gamma = 0, undeformed, the face centre is at the origin.
         fc0 = np.array([club.flexible_length_m, 0.0, 0.0]) + club.face_centre_c
         self.hub = -(self.la * c1 + self.r_plane @ fc0)
+        self.geo = (self.r_plane, self.hub, float(club.flexible_length_m), club.tip_phi, club.tip_slope,
+                    np.ascontiguousarray(club.g_fore[-1]), club.face_centre_c)
+
+    def step(self, t, q, qd, h):
+        """One compiled RK4 step."""
+        return kernel.rk4_step(t, q, qd, h, self.dp, self.curves, self.model, self._z_plane, self.la,
+                               self.swing.arm_inertia_kg_m2, self.swing.roll_inertia_kg_m2)
 
     # ---- kinematics -------------------------------------------------------------------------
 
@@ -391,14 +424,15 @@ class SwingSystem:
     def mass_and_force(self, q, qd, t=0.0):
         """Mass matrix M(q), generalised force F(q, q') without the drive torques (compiled)."""
         c = self.club
-        return kernel.mass_and_force(q, qd, self.la, self.swing.arm_inertia_kg_m2, self.gravity_in_club(q),
+        return kernel.mass_and_force(q, qd, self.la, self.swing.arm_inertia_kg_m2,
+                                     self.swing.roll_inertia_kg_m2, self.gravity_in_club(q),
                                      self.mass, c.rho0, c.phi, c.rot2, c.rot3, c.g_fore, c.twist,
                                      self.k_el, self.d_el)
 
     def mass_and_force_reference(self, q, qd, t=0.0):
         """The same as :meth:`mass_and_force` in numpy (the readable reference; tests compare them)."""
         n, ne, m = self.n, self.ne, self.m
-        phi, beta, gamma = q[0], q[1], q[2]
+        beta, gamma = q[1], q[2]
         phid, betad, gammad = qd[0], qd[1], qd[2]
         xi, xid = q[3:], qd[3:]
         rho, ejac, g2, g3 = self.points(xi)
@@ -434,6 +468,7 @@ class SwingSystem:
         mj = (jac * self.mass[:, None, None]).reshape(3 * p, n)
         big_m = mj.T @ jac.reshape(3 * p, n)
         big_m[0, 0] += self.swing.arm_inertia_kg_m2
+        big_m[2, 2] += self.swing.roll_inertia_kg_m2
         force = mj.T @ (grav[None, :] - acc).reshape(3 * p)
         if ne:
             force[3:] -= self.k_el @ xi + self.d_el @ xid
@@ -457,7 +492,8 @@ class SwingSystem:
             else:
                 tau[i] = j[1]
         c = self.club
-        return kernel.accelerations(q, qd, self.la, self.swing.arm_inertia_kg_m2, self.gravity_in_club(q),
+        return kernel.accelerations(q, qd, self.la, self.swing.arm_inertia_kg_m2, self.swing.roll_inertia_kg_m2,
+                                    self.gravity_in_club(q),
                                     self.mass, c.rho0, c.phi, c.rot2, c.rot3, c.g_fore, c.twist, self.k_el,
                                     self.d_el, presc, qdd_p, tau)
 
@@ -488,7 +524,7 @@ class SwingSystem:
         m = self.m
         xi, xid = q[3:], qd[3:]
         rot, hinge = self.frame(q)
-        phi, beta, gamma = q[0], q[1], q[2]
+        phi, gamma = q[0], q[2]
         om_w = rot @ ((qd[0] + qd[1]) * np.array([0.0, math.sin(gamma), math.cos(gamma)])
                       + qd[2] * np.array([1.0, 0.0, 0.0]))
         hinge_v = self.la * qd[0] * (self.r_plane @ np.array([-math.sin(phi), math.cos(phi), 0.0]))
@@ -753,6 +789,8 @@ def run_swing(club: ClubModel, swing: RobotSwing, plane_angle_deg: float, *, rec
     h = swing.dt_s
     t = 0.0
     t_stop = swing.max_time_s if t_end_s is None else t_end_s
+    if not record_energy:
+        return _run_compiled(sys_, q, qd, h, t_stop, record, stop_at_impact)
     hist = SwingHistory()
     work = 0.0
     damp_work = 0.0
@@ -802,13 +840,41 @@ def run_swing(club: ClubModel, swing: RobotSwing, plane_angle_deg: float, *, rec
     return SwingRun(impact=None, history=hist, system=sys_, final_q=q, final_qd=qd, steps=steps)
 
 
+def _run_compiled(sys_: SwingSystem, q, qd, h, t_stop, record: bool, stop_at_impact: bool) -> SwingRun:
+    """The downswing by the compiled loop (:func:`kernel.integrate`); histories from its stored states."""
+    swing = sys_.swing
+    hit, t, q, qd, x0, steps, states = kernel.integrate(
+        q, qd, h, t_stop if stop_at_impact else t_stop, swing.wrist_release_s, sys_.dp, sys_.curves, sys_.model,
+        sys_._z_plane, sys_.la, swing.arm_inertia_kg_m2, swing.roll_inertia_kg_m2, sys_.geo, record)
+    if steps < 0:
+        raise SwingInputError("swing", f"the integration diverged at t = {t:.4f} s; reduce dt_s")
+    if hit and not stop_at_impact:
+        hit = False
+    hist = SwingHistory()
+    n = sys_.n
+    if record:
+        for row in states:
+            tq, qq, vv = float(row[0]), row[1:1 + n].copy(), row[1 + n:].copy()
+            _, tau = sys_.accelerations(tq, qq.copy(), vv.copy())
+            _record(sys_, hist, tq, qq, vv, tau, False)
+    if not hit:
+        return SwingRun(impact=None, history=hist, system=sys_, final_q=q, final_qd=qd, steps=steps)
+    x1 = sys_.face_centre_x(sys_.step(t, q, qd, min(h, t_stop - t))[0])
+    t_hit, q_hit, qd_hit = _refine_impact(sys_, t, q, qd, min(h, t_stop - t), x0, x1)
+    if record:
+        _, tau = sys_.accelerations(t_hit, q_hit.copy(), qd_hit.copy())
+        _record(sys_, hist, t_hit, q_hit, qd_hit, tau, False)
+    return SwingRun(impact=_impact_state(sys_, t_hit, q_hit, qd_hit), history=hist, system=sys_,
+                    final_q=q_hit, final_qd=qd_hit, steps=steps + 1)
+
+
 def _refine_impact(sys_, t, q, qd, h, x0, x1):
     """Secant on the sub-step length so that the face centre lands on x = 0."""
     lo, hi, flo, fhi = 0.0, h, x0, x1
     tau = h * x0 / (x0 - x1)
     best = None
     for _ in range(4):
-        qn, qdn, _, _ = _rk4(sys_, t, q, qd, tau)
+        qn, qdn = sys_.step(t, q, qd, tau)
         fx = sys_.face_centre_x(qn)
         best = (t + tau, qn, qdn)
         if abs(fx) < 1e-7:

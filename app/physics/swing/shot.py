@@ -21,7 +21,14 @@ import numpy as np
 
 from app.physics import units
 from app.physics.flight import DEFAULT_COEFFICIENT_SET, AirConditions, Ball, FlightResult, simulate_flight
-from app.physics.impact import MEASURED_DRIVER, ClubHead, Delivery, ImpactInputError, ImpactResult, simulate_impact
+from app.physics.impact import (
+    MEASURED_DRIVER,
+    ClubHead,
+    Delivery,
+    ImpactInputError,
+    ImpactResult,
+    simulate_impact,
+)
 from app.physics.profile import EIProfile
 from app.physics.swing.club import ClubModel, build_club
 from app.physics.swing.robot import ImpactState, RobotSwing, SwingHistory, SwingInputError, run_swing

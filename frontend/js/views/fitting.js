@@ -268,15 +268,15 @@ async function showMatches(el, out, names) {
           h("td", { class: "num" }, m.distance_pct === null ? "—" : `${m.distance_pct.toFixed(1)} %`),
           ["tip", "mid", "butt"].map((z) => h("td", { class: "num" }, pctText(m.zone_differences_pct[z]))),
           h("td", { class: "num" }, m.cpm_difference === null ? "—" : cpmText(m.cpm_difference)),
-          h("td", { class: "num" }, m.kickpoint_difference_mm === null ? "—" : fmt("position", m.kickpoint_difference_mm / 1e3)))))))),
+          h("td", { class: "num" }, m.kickpoint_difference_mm === null ? "—" : fmt("position", m.kickpoint_difference_mm / 1e3))))))),
       h("p", { class: "muted" }, "Zone columns: how much stiffer (+) or softer (−) the match is than the target, on average over the tip (0–350 mm), mid (350–700 mm) and butt (beyond 700 mm) of their common measured length.")),
     h("div", { class: "panel" }, h("h2", {}, "Overlay: the target and its three best matches"),
       h("div", { id: "match-overlay", class: "chart tall", role: "img", "aria-label": "EI of the target and its best matches" })));
   const best = out.matches.slice(0, 3);
-  const target = out.target.profile;
+  // The target as the matcher sampled it (the best match's overlay), so both sides are drawn alike.
   const traces = [{
-    x: show("position", target.position_mm.map((x) => x / 1e3)), y: show("ei", target.ei_nm2), mode: "lines+markers",
-    name: `Target: ${nameOf(out.target.shaft_id)}`, line: { color: "#111", width: 3 },
+    x: show("position", best[0].overlay.position_mm.map((x) => x / 1e3)), y: show("ei", best[0].overlay.target_ei_nm2),
+    mode: "lines", name: `Target: ${out.target.shaft_id ? nameOf(out.target.shaft_id) : "profile"}`, line: { color: "#111", width: 3 },
   }];
   best.forEach((m, i) => traces.push({
     x: show("position", m.overlay.position_mm.map((x) => x / 1e3)), y: show("ei", m.overlay.match_ei_nm2), mode: "lines",
@@ -398,9 +398,8 @@ async function showInverse(el, out) {
 
 // --- machines and calibration ------------------------------------------------------------
 
-async function renderMachines(body) {
-  const [machines, items] = await Promise.all([fittingApi.machines(), loadShafts()]);
-  const list = h("div", { class: "panel" }, h("h2", {}, "The lab's frequency machines"),
+function machinesList(machines) {
+  return h("div", { class: "panel" }, h("h2", {}, "The lab's frequency machines"),
     machines.length
       ? h("table", { class: "data", id: "machines-table" },
         h("thead", {}, h("tr", {}, ["Name", "Clamp from butt", "Tip weight", "Clamp law", "Calibrations", "Calibrated"]
@@ -410,6 +409,12 @@ async function renderMachines(body) {
           h("td", {}, m.machine_model.clamp_model), h("td", {}, String(m.calibration_count)),
           h("td", {}, m.calibrated_at ? new Date(m.calibrated_at).toLocaleString() : "never")))))
       : h("p", { class: "muted", id: "machines-empty" }, "No machine yet: add the lab's frequency analyser below."));
+}
+
+async function renderMachines(body) {
+  const [machines, items] = await Promise.all([fittingApi.machines(), loadShafts()]);
+  const list = machinesList(machines);
+
 
   const createMsg = h("div", {});
   const createBtn = h("button", { type: "submit", class: "primary", id: "machine-create" }, "Add machine");
@@ -460,6 +465,7 @@ async function renderMachines(body) {
       try {
         const cal = await fittingApi.calibrate(document.getElementById("cal-machine").value,
           { clamp_model: document.getElementById("cal-model").value, stored_frequency_shaft_ids: ids });
+        replaceChildren(list, ...machinesList(await fittingApi.machines()).childNodes);
         await showCalibration(calResult, cal);
       } catch (err) {
         replaceChildren(calResult, errorPanel(err));

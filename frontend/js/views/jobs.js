@@ -8,6 +8,7 @@ import { fromApi, show, toSI, unit } from "../units.js";
 
 export const FINAL_STATES = new Set(["succeeded", "failed", "cancelled"]);
 const POLL_MS = 1000;
+const PAGE_SIZE = 25;
 
 export function progressBar(job) {
   const total = job.progress_total || 0;
@@ -158,7 +159,8 @@ function newJobForm(onStarted) {
         window.location.hash = spec.href(job);
         return;
       }
-      replaceChildren(message, h("p", { class: "notice" }, `Job ${job.id} started.`));
+      replaceChildren(message, h("p", { class: "notice", id: "job-started", dataset: { jobId: job.id } },
+        "Job ", h("a", { href: `#/jobs/${job.id}` }, `#${job.id}`), " started."));
       onStarted(job);
     } catch (err) {
       replaceChildren(message, errorPanel(err));
@@ -189,6 +191,7 @@ function cancelButton(job, after) {
 export function render(container) {
   let timer = null;
   let stopped = false;
+  let pageNumber = 1;
   const listHolder = h("div", { id: "jobs-list" }, h("p", { class: "muted" }, "Loading jobs…"));
   replaceChildren(container,
     h("h1", {}, "Jobs"),
@@ -201,7 +204,7 @@ export function render(container) {
     if (stopped) return;
     let page;
     try {
-      page = await jobsApi.list({ page_size: 50 });
+      page = await jobsApi.list({ page: pageNumber, page_size: PAGE_SIZE });
     } catch (err) {
       replaceChildren(listHolder, errorPanel(err));
       timer = setTimeout(refresh, POLL_MS * 5);
@@ -223,9 +226,20 @@ export function render(container) {
         h("td", {}, progressBar(job)),
         h("td", {}, job.error ? h("span", { class: "field-error" }, job.error) : job.message || "—"),
         h("td", {}, formatDate(job.started_at ?? job.created_at)),
-        h("td", {}, cancelButton(job, refresh))))))));
+        h("td", {}, cancelButton(job, refresh))))))),
+      jobsPager(page.total ?? items.length));
     if (items.some((j) => !FINAL_STATES.has(j.state))) timer = setTimeout(refresh, POLL_MS);
   }
+  function jobsPager(total) {
+    const pages = Math.max(1, Math.ceil(total / PAGE_SIZE));
+    if (pages === 1) return null;
+    const newer = h("button", { type: "button", id: "jobs-newer", disabled: pageNumber <= 1 }, "‹ Newer");
+    const older = h("button", { type: "button", id: "jobs-older", disabled: pageNumber >= pages }, "Older ›");
+    newer.addEventListener("click", () => { pageNumber -= 1; refresh(); });
+    older.addEventListener("click", () => { pageNumber += 1; refresh(); });
+    return h("div", { class: "pager" }, newer, h("span", {}, `Page ${pageNumber} of ${pages} (${total} jobs)`), older);
+  }
+
   refresh();
   return () => {
     stopped = true;

@@ -155,6 +155,10 @@ export function render(container) {
   }
 
   fileInput.addEventListener("change", () => readFile(fileInput.files[0]));
+  // The last band runs to the butt, so the preview's step follows the length once it is typed.
+  inputs.length_in.addEventListener("change", () => {
+    if (source) useSource(source.text, source.blob, source.filename);
+  });
   for (const type of ["dragenter", "dragover"]) {
     dropzone.addEventListener(type, (e) => { e.preventDefault(); dropzone.classList.add("dragover"); });
   }

@@ -1,0 +1,94 @@
+"""``shaftlab impact``: club-head / ball impact from club data, then the flight (issue 5).
+
+Prints a summary, or with ``--json`` one JSON object: the launch
+(:meth:`app.physics.impact.ImpactResult.to_dict`) with the flight summary under ``"flight"``.
+Bad input exits with status 2 and one line naming the option and the reason.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from app.commands._common import fail, print_json
+from app.commands.flight import OPTION_OF_FIELD as FLIGHT_OPTIONS
+from app.commands.flight import add_air_arguments, air_from_args, flight_summary
+
+OPTION_OF_FIELD = {
+    **FLIGHT_OPTIONS,
+    "club_speed_mph": "--club-speed-mph", "attack_deg": "--attack-deg", "path_deg": "--path-deg",
+    "dynamic_loft_deg": "--dynamic-loft-deg", "face_angle_deg": "--face-to-path-deg",
+    "impact_height_mm": "--impact-height-mm", "impact_toe_mm": "--impact-toe-mm",
+    "mass_kg": "--head-mass-g", "cor": "--cor", "friction": "--friction", "delivery": "--club-speed-mph",
+}
+
+
+def add_head_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--head", choices=("driver", "7-iron"), default="driver",
+                   help="head: the measured driver of physics-notes 5 (default) or a plausible 7-iron")
+    p.add_argument("--head-mass-g", type=float, default=None, help="override the head mass, g")
+    p.add_argument("--cor", type=float, default=None, help="override the coefficient of restitution (<= 0.83)")
+    p.add_argument("--friction", type=float, default=None, help="override the ball-face friction coefficient")
+
+
+def head_from_args(args):
+    from dataclasses import replace
+
+    from app.physics.impact import MEASURED_DRIVER, SEVEN_IRON
+    from app.physics.units import g_to_kg
+
+    head = MEASURED_DRIVER if args.head == "driver" else SEVEN_IRON
+    changes = {}
+    if args.head_mass_g is not None:
+        changes["mass_kg"] = g_to_kg(args.head_mass_g)
+    if args.cor is not None:
+        changes["cor"] = args.cor
+    if args.friction is not None:
+        changes["friction"] = args.friction
+    return replace(head, **changes) if changes else head
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("impact", help="ball launch from club speed, loft, attack and face, then the flight",
+                              description="3D rigid-body impulse between the head and the ball (gear effect, "
+                                          "COR, friction, face bulge and roll), then the ball flight.")
+    p.add_argument("--club-speed-mph", type=float, required=True, help="head (CG) speed, mph")
+    p.add_argument("--dynamic-loft-deg", type=float, required=True, help="face loft at impact, deg")
+    p.add_argument("--attack-deg", type=float, default=0.0, help="attack angle, deg, negative descending")
+    p.add_argument("--path-deg", type=float, default=0.0, help="club path, deg, + right (in-to-out)")
+    p.add_argument("--face-to-path-deg", type=float, default=0.0, help="face angle to the path, deg, + open")
+    p.add_argument("--impact-height-mm", type=float, default=0.0, help="contact above the face centre, mm")
+    p.add_argument("--impact-toe-mm", type=float, default=0.0, help="contact toward the toe, mm")
+    add_head_arguments(p)
+    add_air_arguments(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from app.physics.flight import DEFAULT_COEFFICIENT_SET, FlightInputError, simulate_flight
+    from app.physics.impact import Delivery, ImpactInputError, simulate_impact
+
+    try:
+        head = head_from_args(args)
+        delivery = Delivery(club_speed_mph=args.club_speed_mph, attack_deg=args.attack_deg, path_deg=args.path_deg,
+                            dynamic_loft_deg=args.dynamic_loft_deg,
+                            face_angle_deg=args.path_deg + args.face_to_path_deg,
+                            impact_height_mm=args.impact_height_mm, impact_toe_mm=args.impact_toe_mm)
+        result = simulate_impact(delivery, head)
+        flight = simulate_flight(result.launch(), air_from_args(args),
+                                 coefficient_set=args.coefficient_set or DEFAULT_COEFFICIENT_SET)
+    except (ImpactInputError, FlightInputError) as exc:
+        return fail(f"{OPTION_OF_FIELD.get(exc.field, exc.field)}: {exc.reason}")
+    d = result.to_dict()
+    d["smash_factor"] = result.ball_speed_mph / args.club_speed_mph
+    d["head"] = head.name
+    fl = flight.to_dict()
+    fl.pop("trajectory")
+    d["flight"] = fl
+    if args.json:
+        print_json(d)
+    else:
+        print(f"ball {d['ball_speed_mph']:.1f} mph (smash {d['smash_factor']:.3f}), launch {d['launch_deg']:.2f} deg, "
+              f"direction {d['direction_deg']:+.2f} deg, spin {d['spin_rpm']:.0f} rpm, axis {d['spin_axis_deg']:+.1f} deg")
+        print(flight_summary(fl))
+    return 0
