@@ -30,6 +30,7 @@ ROUTER_MODULES: tuple[str, ...] = (
     "app.jobs.routes",
     "app.optimisation.routes",
     "app.fitting.routes",
+    "app.simulations.routes",
 )
 
 FRONTEND_DIR = Path(__file__).resolve().parent.parent / "frontend"

@@ -95,11 +95,11 @@ def prepare(url: str) -> str:
     return plaintext
 
 
-def start_server(url: str, port: int, workdir: Path) -> subprocess.Popen:
+def start_server(url: str, port: int, workdir: Path, workers: int) -> subprocess.Popen:
     env = {**os.environ, "DATABASE_URL": url, "DATA_DIR": str(workdir), "WRITE_RATE_PER_MINUTE": "100000000",
            "EMBEDDED_WORKER": "false", "PYTHONPATH": str(ROOT)}
     cmd = [sys.executable, "-m", "uvicorn", "app.main:app", "--host", "127.0.0.1", "--port", str(port),
-           "--log-level", "warning", "--no-access-log"]
+           "--log-level", "warning", "--no-access-log", "--workers", str(workers)]
     proc = subprocess.Popen(cmd, env=env, cwd=ROOT)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
@@ -151,7 +151,7 @@ async def run_backend(kind: str, args: argparse.Namespace) -> dict:
         try:
             key = prepare(url)
             port = free_port()
-            proc = start_server(url, port, workdir)
+            proc = start_server(url, port, workdir, args.workers)
             base = f"http://127.0.0.1:{port}"
             headers = {"Authorization": f"Bearer {key}"}
             ids: list[int] = []
@@ -192,11 +192,12 @@ def main() -> int:
     parser.add_argument("--gets", type=int, default=60, help="GET requests per client")
     parser.add_argument("--uploads", type=int, default=10, help="uploads per client")
     parser.add_argument("--db", default="sqlite,postgresql")
+    parser.add_argument("--workers", type=int, default=1, help="uvicorn worker processes")
     args = parser.parse_args()
     load_before = os.getloadavg()[0]
     rows = [asyncio.run(run_backend(kind, args)) for kind in args.db.split(",")]
     ms = 1e3
-    print(f"\nclosed loop, uvicorn (1 process) on loopback, clients in this process; {os.cpu_count()} cores; "
+    print(f"\nclosed loop, uvicorn ({args.workers} worker process(es)) on loopback, clients in this process; {os.cpu_count()} cores; "
           f"1-min load average before {load_before:.2f}, after {os.getloadavg()[0]:.2f}")
     print(f"{'db':<11} {'request':<8} {'clients':>7} {'n':>5} {'p50 ms':>8} {'p95 ms':>8} {'p99 ms':>8} "
           f"{'req/s':>7} {'target p95':>11} {'p95/target':>11}")

@@ -25,6 +25,7 @@ and dropped afterwards.
 Usage::
 
     .venv/bin/python bench/bench_load_mixed.py [--clients 50] [--duration-s 60] [--db sqlite|postgresql]
+        [--write-rate N] [--job-rate N]
 """
 
 from __future__ import annotations
@@ -273,6 +274,9 @@ def main() -> int:
     parser.add_argument("--baseline-s", type=float, default=10.0)
     parser.add_argument("--db", choices=("sqlite", "postgresql"), default="sqlite")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--write-rate", type=int, default=None,
+                        help="server WRITE_RATE_PER_MINUTE (default: the setting's, 600); lower it to see 429s")
+    parser.add_argument("--job-rate", type=int, default=None, help="server JOB_RATE_PER_MINUTE (default 60)")
     args = parser.parse_args()
 
     from app.core.security import generate_api_key
@@ -284,6 +288,10 @@ def main() -> int:
     env = {**os.environ, "DATA_DIR": str(tmp), "SHAFTLAB_ADMIN_API_KEY": admin_key,
            "SHAFTLAB_ADMIN_PASSWORD": secrets.token_urlsafe(16), "PORT": str(port)}
     env.pop("BROKER_URL", None)
+    if args.write_rate is not None:
+        env["WRITE_RATE_PER_MINUTE"] = str(args.write_rate)
+    if args.job_rate is not None:
+        env["JOB_RATE_PER_MINUTE"] = str(args.job_rate)
     pg_db = None
     if args.db == "postgresql":
         from sqlalchemy import create_engine, text

@@ -34,12 +34,12 @@ from app.physics.units import in_to_m, m_to_yd
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def median_s(fn, n: int) -> float:
+def median_s(fn, n: int, clock=time.perf_counter) -> float:
     times = []
     for _ in range(n):
-        t0 = time.perf_counter()
+        t0 = clock()
         fn()
-        times.append(time.perf_counter() - t0)
+        times.append(clock() - t0)
     return statistics.median(times)
 
 
@@ -67,6 +67,8 @@ def main() -> None:
     options = ShotOptions(record_history=False)
     simulate_shot(profile, swing, options=options)
     shot_s = median_s(lambda: simulate_shot(profile, swing, options=options), 21)
+    # CPU time of this process: the work itself, which the other processes on the machine do not inflate.
+    shot_cpu_s = median_s(lambda: simulate_shot(profile, swing, options=options), 21, time.process_time)
     shot_hist_s = median_s(lambda: simulate_shot(profile, swing), 11)
     t0 = time.perf_counter()
     tune_swing(profile, RobotSwing(), head_speed_mph=110.0)
@@ -82,6 +84,7 @@ def main() -> None:
 
     launch = Launch(ball_speed_mph=167.0, launch_deg=10.9, spin_rpm=2686.0)
     flight_s = median_s(lambda: simulate_flight(launch), 301)
+    flight_cpu_s = median_s(lambda: simulate_flight(launch), 301, time.process_time)
     ivp_s = median_s(lambda: solve_ivp_flight(launch), 21)
     carry_rk4 = simulate_flight(launch).carry_m
     carry_ivp = solve_ivp_flight(launch)
@@ -89,12 +92,14 @@ def main() -> None:
     load = os.getloadavg()
     print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
     print(f"swing + impact + flight (3 modes, dt 0.5 ms, no history)  median {shot_s * 1e3:8.2f} ms   target < 50 ms")
+    print(f"swing + impact + flight, CPU time of this process         median {shot_cpu_s * 1e3:8.2f} ms")
     print(f"swing + impact + flight, with time histories              median {shot_hist_s * 1e3:8.2f} ms")
     print(f"tune to 110 mph (first call, includes numba load/compile)         {tune_s:8.2f} s")
     print(f"tune to 110 mph (warm)                                            {tune_warm_s:8.2f} s")
     print(f"equations of motion, one evaluation: compiled {eval_c * 1e6:7.1f} us, numpy reference "
           f"{eval_ref * 1e6:7.1f} us, ratio {eval_ref / eval_c:6.1f}x")
-    print(f"flight alone (fixed-step RK4, 0.04 s)                      median {flight_s * 1e3:8.3f} ms   target < 2 ms")
+    print(f"flight alone (fixed-step RK4, 0.08 s)                      median {flight_s * 1e3:8.3f} ms   target < 2 ms")
+    print(f"flight alone, CPU time of this process                     median {flight_cpu_s * 1e3:8.3f} ms")
     print(f"same flight by solve_ivp RK45 rtol 1e-8                     median {ivp_s * 1e3:8.3f} ms")
     print(f"ratio solve_ivp / RK4                                              {ivp_s / flight_s:8.1f}x")
     print(f"carry RK4 {m_to_yd(carry_rk4):.4f} yd, solve_ivp {m_to_yd(carry_ivp):.4f} yd, "

@@ -158,8 +158,9 @@ def create_machine(session: Session, principal: Principal, data: MachineCreate) 
 
 
 def _calibration_readings(session: Session, lab_id: int, machine: FrequencyMachine,
-                          data: CalibrationIn) -> tuple[list[CalibrationReading], list[dict]]:
-    readings, stored = [], []
+                          data: CalibrationIn) -> tuple[list[CalibrationReading], list[dict], list[tuple]]:
+    """The readings as physics inputs, as stored JSON, and where each came from in the body."""
+    readings, stored, locs = [], [], []
     cache: dict[int, tuple[Shaft, MeasurementSet, EIProfile]] = {}
 
     def shaft_profile(shaft_id: int, loc: tuple):
@@ -184,6 +185,7 @@ def _calibration_readings(session: Session, lab_id: int, machine: FrequencyMachi
                                            r.label or (f"shaft {r.shaft_id}" if r.shaft_id else f"reading {i + 1}")))
         stored.append({**source, "cantilever_mm": r.cantilever_mm, "measured_cpm": r.measured_cpm, "tip_mass_g": tip,
                        "clamp_diameter_mm": diam, "label": readings[-1].shaft_label})
+        locs.append(loc)
     for j, shaft_id in enumerate(data.stored_frequency_shaft_ids):
         loc = ("body", "stored_frequency_shaft_ids", j)
         shaft, measurement, profile = shaft_profile(shaft_id, loc[:-1])
@@ -196,17 +198,20 @@ def _calibration_readings(session: Session, lab_id: int, machine: FrequencyMachi
             stored.append({"shaft_id": shaft_id, "measurement_id": measurement.id, "cantilever_mm": f["cantilever_mm"],
                            "measured_cpm": f["cpm"], "tip_mass_g": machine.tip_mass_g,
                            "clamp_diameter_mm": butt_mm(shaft), "label": readings[-1].shaft_label})
-    return readings, stored
+            locs.append(loc)
+    return readings, stored, locs
 
 
 def calibrate(session: Session, principal: Principal, machine_id: int, data: CalibrationIn) -> MachineCalibration:
     """Fit the machine's clamp law to the readings, store the calibration, and put the law in use."""
     machine = get_machine(session, principal.lab_id, machine_id)
-    readings, stored = _calibration_readings(session, principal.lab_id, machine, data)
+    readings, stored, locs = _calibration_readings(session, principal.lab_id, machine, data)
     try:
         result = calibrate_machine(readings, data.clamp_model, data.sigma_cpm)
     except ProfileError as err:
-        raise _input_error(err, ("body",), rows_at=("body", "readings")) from None
+        if err.row is not None:
+            raise InputError((*locs[err.row - 1], err.field), err.reason) from None
+        raise _input_error(err) from None
     now = utcnow()
     cal = MachineCalibration(lab_id=principal.lab_id, machine_id=machine.id, clamp_model=data.clamp_model,
                              sigma_cpm=data.sigma_cpm, readings=stored, result=result.to_dict(), created_at=now)

@@ -97,8 +97,12 @@ def _snapshot(lab_id: int, job_id: int) -> dict | None:
 
 
 @router.get("/{job_id}/events")
-async def job_events(job_id: int, request: Request, principal: ReadPrincipal) -> StreamingResponse:
+async def job_events(job_id: int, request: Request, session: SessionDep,
+                     principal: ReadPrincipal) -> StreamingResponse:
     """Server-Sent Events: a ``progress`` event whenever the job changes, ``end`` at a final state."""
+    # The request's session only authenticated the caller; give its connection back to the pool
+    # rather than hold it for the life of a stream (each poll below uses its own short session).
+    await run_in_threadpool(session.close)
     first = await run_in_threadpool(_snapshot, principal.lab_id, job_id)
     if first is None:
         raise _not_found(job_id)

@@ -205,8 +205,7 @@ def bulk_import(body: BulkImport, request: Request, session: SessionDep, princip
                 idempotency_key: IdempotencyKeyHeader = None) -> JSONResponse:
     def run() -> tuple[int, Any]:
         shafts = service.bulk_import(session, principal.lab_id, body, max_shafts=get_settings().max_bulk_shafts)
-        stats = service._measurement_stats(session, [s.id for s in shafts])
-        items = [service._out(s, stats.get(s.id)) for s in shafts]
+        items = service.shafts_out(session, shafts)
         return 201, _json(BulkResult(created=len(items), items=items))
 
     fingerprint = service.request_fingerprint("POST", request.url.path, body.model_dump(mode="json"))

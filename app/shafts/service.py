@@ -141,6 +141,12 @@ def shaft_out(session: Session, shaft: Shaft) -> ShaftOut:
     return _out(shaft, _measurement_stats(session, [shaft.id]).get(shaft.id))
 
 
+def shafts_out(session: Session, shafts: Sequence[Shaft]) -> list[ShaftOut]:
+    """The API view of several shafts, with one query for all their measurement statistics."""
+    stats = _measurement_stats(session, [s.id for s in shafts])
+    return [_out(s, stats.get(s.id)) for s in shafts]
+
+
 def get_shaft_out(session: Session, lab_id: int, shaft_id: int) -> ShaftOut:
     """:func:`get_shaft` and :func:`shaft_out` in one query (plus the tags): the hot read path."""
     count = select(func.count()).where(MeasurementSet.shaft_id == Shaft.id).scalar_subquery()

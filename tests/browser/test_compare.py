@@ -52,3 +52,15 @@ def test_library_selects_two_shafts_and_opens_compare(page, live_server, shot):
     shot(page, "library")
     page.click("#compare-selected")
     page.wait_for_function("document.querySelector('#compare-ei-chart')?.data?.length === 2")
+
+
+def test_compare_with_from_a_shaft_page_preselects_it_in_the_library(page, live_server):
+    with live_server.api() as api:
+        shaft = create_shaft(api, "Start here")
+    page.goto(f"/#/shafts/{shaft['id']}")
+    page.click("#compare-with")
+    page.wait_for_selector("#shaft-table tbody tr")
+    assert page.inner_text("#compare-selected") == "Compare selected (1)"
+    page.goto("/#/compare")
+    page.wait_for_selector(".empty-state")
+    assert "Pick at least two shafts" in page.inner_text(".empty-state")

@@ -95,6 +95,13 @@ class Backend:
                          for p in self.workers if Path(p.log_path).exists())  # type: ignore[attr-defined]
 
 
+def migrated(url: str) -> str:
+    from app.core.migrate import upgrade
+
+    upgrade(url, "head")
+    return url
+
+
 def wait_for(predicate: Callable[[], object], timeout_s: float, what: str, interval_s: float = 0.1):
     deadline = time.monotonic() + timeout_s
     while True:

@@ -288,3 +288,41 @@ def test_key_creation_validates_input_naming_the_field(client):
     assert any(d["loc"][:2] == ["body", "scopes"] for d in r.json()["detail"])
     r = client.post("/api/v1/lab/api-keys", json={"scopes": []}, headers=bearer(admin))
     assert r.status_code == 422
+
+
+COUNTER_SCRIPT = """
+import sys, time
+from app.core.db import session_scope
+from app.core.security import hit_rate_counter
+actor, n, start_at, window_start = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4])
+while time.time() < start_at:
+    time.sleep(0.005)
+allowed = 0
+with session_scope() as s:
+    for _ in range(n):
+        allowed += hit_rate_counter(s, actor, "write", 50, now_s=window_start + 1)[0]
+print(allowed)
+"""
+
+
+def test_rate_counter_is_exact_across_processes(db):
+    """Four processes hammer one principal's counter at once: no lost update, exactly the limit passes."""
+    import os
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    actor = f"procs:{SUFFIX['value']}"
+    start_at = time.time() + 3.0
+    env = {**os.environ, "DATABASE_URL": db}
+    procs = [subprocess.Popen([sys.executable, "-c", COUNTER_SCRIPT, actor, "40", str(start_at), "120000"],
+                              cwd=Path(__file__).resolve().parents[2], env=env, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for _ in range(4)]
+    outputs = [p.communicate(timeout=120) for p in procs]
+    assert all(p.returncode == 0 for p in procs), [err[-500:] for _, err in outputs]
+    allowed = sum(int(out.strip()) for out, _ in outputs)
+    with session_scope() as s:
+        row = s.scalar(select(RateCounter).where(RateCounter.principal == actor))
+    assert row.count == 160
+    assert allowed == 50

@@ -121,6 +121,13 @@ def test_calibration_from_stored_shaft_frequencies(api_client, lab_key):
                         json={"stored_frequency_shaft_ids": [ids[0], no_freq]}, headers=h)
     assert r.status_code == 422
     assert r.json()["detail"][0]["loc"] == ["body", "stored_frequency_shaft_ids", 1]
+    # A physics error in a stored-frequency reading points at the shaft that gave it.
+    short = _create_shaft(api_client, h, synthetic_library(1, seed=10)[0], "short clamp",
+                          [{"cantilever_mm": 991.0, "cpm": 250.0}, {"cantilever_mm": 20.0, "cpm": 900.0}])
+    r = api_client.post(f"/api/v1/machines/{m['id']}/calibrations",
+                        json={"stored_frequency_shaft_ids": [ids[0], short]}, headers=h)
+    assert r.status_code == 422
+    assert r.json()["detail"][0]["loc"] == ["body", "stored_frequency_shaft_ids", 1, "cantilever_mm"]
     assert len(api_client.get(f"/api/v1/machines/{m['id']}/calibrations", headers=h).json()) == 1
 
 

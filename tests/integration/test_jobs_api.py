@@ -150,10 +150,8 @@ def test_broker_down_submission_and_upload_succeed_then_reaper_publishes(api_cli
     assert len([f for f in os.listdir(queue_dir) if f.endswith(".msg")]) >= 2
 
 
-def test_cli_lists_watches_and_cancels(api_client, lab_key, app_env):
-    import subprocess
-    import sys
-
+def test_cli_lists_watches_and_cancels(api_client, lab_key, app_env, capsys):
+    from app.cli import main
     from app.core.db import session_scope
     from app.labs.models import Lab
 
@@ -162,15 +160,89 @@ def test_cli_lists_watches_and_cancels(api_client, lab_key, app_env):
     job = _submit(api_client, lab_key, "probe", chunks=3).json()
 
     def cli(*argv):
-        return subprocess.run([sys.executable, "-m", "app.cli", "jobs", "--lab", lab_name, *argv],
-                              capture_output=True, text=True, timeout=60, env=dict(os.environ))
+        code = main(["jobs", "--lab", lab_name, *argv])
+        out = capsys.readouterr()
+        return code, out.out, out.err
 
-    listed = cli("list")
-    assert listed.returncode == 0, listed.stderr
-    assert f"#{job['id']} probe" in listed.stdout and "0/3" in listed.stdout and "queued" in listed.stdout
-    cancelled = cli("cancel", str(job["id"]))
-    assert cancelled.returncode == 0 and "cancelled" in cancelled.stdout
-    watched = cli("watch", str(job["id"]))
-    assert watched.returncode == 1 and "cancelled" in watched.stdout  # not a success
-    missing = cli("watch", "999999")
-    assert missing.returncode == 2 and "job_id: no job 999999" in missing.stderr
+    code, out, _err = cli("list")
+    assert code == 0 and f"#{job['id']} probe" in out and "0/3" in out and "queued" in out
+    code, out, _err = cli("cancel", str(job["id"]))
+    assert code == 0 and "cancelled" in out
+    code, out, _err = cli("watch", str(job["id"]))
+    assert code == 1 and "cancelled" in out  # watch exits non-zero unless the job succeeded
+    code, _out, err = cli("watch", "999999")
+    assert code == 2 and "job_id: no job 999999" in err
+
+
+def test_a_zombie_worker_never_overwrites_a_chunk_result(api_client, lab_key):
+    """Worker A stalls mid-chunk, the reaper gives the job to B, B stores the chunk; when A wakes up
+    and finishes the same chunk, its result is discarded and it does not touch the job."""
+    from datetime import timedelta
+
+    from sqlalchemy import update
+
+    from app.core.db import session_scope, utcnow
+    from app.jobs import service
+    from app.jobs.models import Job
+
+    job_id = _submit(api_client, lab_key, "probe", chunks=2).json()["id"]
+    claim_a = service.claim_next_chunk(job_id, "worker-a")
+    assert claim_a is not None and claim_a.chunk_index == 0
+    assert service.claim_next_chunk(job_id, "worker-b") is None  # leased: a duplicate message is a no-op
+
+    with session_scope() as s:  # A's heartbeat stops
+        s.execute(update(Job).where(Job.id == job_id).values(heartbeat_at=utcnow() - timedelta(hours=1)))
+    assert job_id in service.reap_stale()
+    claim_b = service.claim_next_chunk(job_id, "worker-b")
+    assert claim_b is not None and claim_b.chunk_index == 0
+    assert service.run_claimed_chunk(claim_b, "worker-b", lambda: None, lambda _m: None) is True
+    stored_by_b = _chunks(job_id)[0]
+
+    more = service.run_claimed_chunk(claim_a, "worker-a", lambda: None, lambda _m: None)
+    assert more is False
+    rows = _chunks(job_id)
+    assert rows[0] == stored_by_b  # same result, same finished_at: written once, by B
+    assert rows[0]["state"] == "done" and rows[0]["attempts"] == 2
+    with session_scope() as s:
+        job = s.get(Job, job_id)
+        assert job.progress_done == 1 and job.attempts == 2 and job.lease_owner is None
+    # The job goes on from chunk 1 and finishes with each chunk once.
+    claim = service.claim_next_chunk(job_id, "worker-b")
+    assert claim.chunk_index == 1
+    assert service.run_claimed_chunk(claim, "worker-b", lambda: None, lambda _m: None) is False
+    final = api_client.get(f"/api/v1/jobs/{job_id}", headers=lab_key.headers).json()
+    assert final["state"] == "succeeded" and final["result"]["chunk_indices"] == [0, 1]
+
+
+def test_a_chunk_lost_max_attempts_times_fails_the_job(api_client, lab_key):
+    from datetime import timedelta
+
+    from sqlalchemy import update
+
+    from app.core.db import session_scope, utcnow
+    from app.core.settings import get_settings
+    from app.jobs import service
+    from app.jobs.models import Job
+
+    job_id = _submit(api_client, lab_key, "probe", chunks=1).json()["id"]
+    max_attempts = get_settings().job_max_attempts
+    for attempt in range(1, max_attempts + 1):
+        claim = service.claim_next_chunk(job_id, f"doomed-{attempt}")
+        assert claim is not None, attempt
+        with session_scope() as s:
+            s.execute(update(Job).where(Job.id == job_id).values(heartbeat_at=utcnow() - timedelta(hours=1)))
+        requeued = service.reap_stale()
+        assert (job_id in requeued) == (attempt < max_attempts)
+    final = api_client.get(f"/api/v1/jobs/{job_id}", headers=lab_key.headers).json()
+    assert final["state"] == "failed"
+    assert final["error"] == f"chunk 0: its worker was lost {max_attempts} times (job_max_attempts = {max_attempts})"
+    assert service.claim_next_chunk(job_id, "late") is None
+
+
+def _chunks(job_id: int) -> list[dict]:
+    from app.core.db import session_scope
+    from app.jobs.models import JobChunk
+
+    with session_scope() as s:
+        return [{"state": c.state, "attempts": c.attempts, "result": c.result, "finished_at": c.finished_at}
+                for c in s.scalars(select(JobChunk).where(JobChunk.job_id == job_id).order_by(JobChunk.chunk_index))]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 from jobs_harness import (
     backend_context,
+    migrated,
     scenario_cancel_queued_and_published_late,
     scenario_cancel_running,
     scenario_chunk_time_limit,
@@ -17,8 +18,10 @@ pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
-def embedded_backend(sqlite_url, tmp_path_factory):
-    with backend_context("embedded", sqlite_url, tmp_path_factory.mktemp("jobs-embedded")) as backend:
+def embedded_backend(fresh_database, tmp_path_factory):
+    # A database of its own: jobs other tests left queued must not sit in this worker's queue.
+    with fresh_database("sqlite") as url, \
+            backend_context("embedded", migrated(url), tmp_path_factory.mktemp("jobs-embedded")) as backend:
         yield backend
 
 
@@ -51,3 +54,89 @@ def test_upload_analysis_reanalysis_and_sweep(backend):
 
 def test_chunk_over_its_time_limit_fails_the_job(backend):
     scenario_chunk_time_limit(backend)
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _processes_with_data_dir(data_dir) -> list[int]:
+    from pathlib import Path
+
+    found = []
+    for proc in Path("/proc").iterdir():
+        if proc.name.isdigit():
+            try:
+                if f"DATA_DIR={data_dir}".encode() in (proc / "environ").read_bytes().split(b"\0"):
+                    found.append(int(proc.name))
+            except OSError:
+                pass
+    return found
+
+
+def test_serve_runs_the_embedded_worker_and_stops_it(tmp_path):
+    """`shaftlab serve` on an empty data dir: no Redis, no other server, and jobs run."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    import httpx
+    from jobs_harness import FAST_JOB_SETTINGS, ROOT, wait_for
+
+    from app.core.db import reset_engine, session_scope
+    from app.labs import service
+
+    data_dir = tmp_path / "data"
+    data_dir.mkdir()
+    url = migrated(f"sqlite:///{data_dir}/shaftlab.db")
+    env = {k: v for k, v in os.environ.items() if k not in ("DATABASE_URL", "BROKER_URL", "JOB_QUEUE")}
+    env.update(FAST_JOB_SETTINGS)
+    env.update({"DATA_DIR": str(data_dir), "EMBEDDED_WORKER": "true"})
+    saved = dict(os.environ)
+    os.environ.update({"DATABASE_URL": url})
+    reset_engine()
+    try:
+        with session_scope() as s:
+            lab = service.create_lab(s, "serve-test")
+            _key, api_key = service.create_api_key(s, lab.id, "read,write,jobs", "fitter", "serve test")
+    finally:
+        os.environ.clear()
+        os.environ.update(saved)
+        reset_engine()
+    port = _free_port()
+    serve = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--port", str(port)], cwd=ROOT, env=env,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    base = f"http://127.0.0.1:{port}"
+    headers = {"Authorization": f"Bearer {api_key}"}
+    try:
+        def healthy() -> bool:
+            try:
+                return httpx.get(f"{base}/api/v1/health", timeout=1).status_code == 200
+            except httpx.HTTPError:
+                return False
+
+        wait_for(healthy, 60, "serve to answer")
+        job = httpx.post(f"{base}/api/v1/jobs", json={"kind": "probe", "params": {"chunks": 2, "chunk_ms": 100}},
+                         headers=headers, timeout=10)
+        assert job.status_code == 202, job.text
+        final = wait_for(lambda: (j := httpx.get(f"{base}/api/v1/jobs/{job.json()['id']}", headers=headers,
+                                                 timeout=5).json())["state"] in ("succeeded", "failed") and j,
+                         60, "the embedded worker to run the job")
+        assert final["state"] == "succeeded" and final["result"]["chunks"] == 2
+        worker_pids = final["result"]["worker_pids"]
+        assert serve.pid not in worker_pids
+        assert (data_dir / "queue" / "messages").is_dir()
+    finally:
+        serve.send_signal(signal.SIGINT)
+        try:
+            serve.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.killpg(serve.pid, signal.SIGKILL)
+            raise
+    # Stopping serve stops its worker (main process and pool child) too.
+    wait_for(lambda: not _processes_with_data_dir(data_dir), 30, "the embedded worker to exit")

@@ -16,6 +16,7 @@ from jobs_harness import (
     api_for_new_lab,
     backend_context,
     chunk_rows,
+    migrated,
     scenario_cancel_queued_and_published_late,
     scenario_cancel_running,
     scenario_kill9_and_resume,
@@ -30,8 +31,10 @@ PRIVATE_REDIS_PORT = 6390
 
 
 @pytest.fixture(scope="module")
-def redis_backend(pg_url, tmp_path_factory):
-    with backend_context("redis", pg_url, tmp_path_factory.mktemp("jobs-redis")) as backend:
+def redis_backend(fresh_database, tmp_path_factory):
+    # A database of its own: jobs other tests left queued must not sit in this worker's queue.
+    with fresh_database("postgresql") as url, \
+            backend_context("redis", migrated(url), tmp_path_factory.mktemp("jobs-redis")) as backend:
         yield backend
 
 

@@ -133,10 +133,21 @@ def test_kill9_of_one_worker_halfway_still_ends_with_exactly_n_trials(backend):
     backend.start_worker()
     with api_for_new_lab() as api:
         study = _submit(api, {**STUDY, "seed": 11})
-        wait_for(lambda: len(_stored_numbers(study["id"])) >= N_TRIALS // 2
-                 or _study(api, study["id"])["state"] in FINAL, 600, "half the trials", interval_s=0.2)
-        assert _study(api, study["id"])["state"] not in FINAL, backend.logs()
-        backend.kill9(victim)
+        def victim_mid_trial():
+            # Halfway, and the victim is evaluating a trial (so it dies holding one).
+            if _study(api, study["id"])["state"] in FINAL:
+                return "final"
+            if len(_stored_numbers(study["id"])) < N_TRIALS // 2:
+                return None
+            held = [t.number for t in _optuna_trials(study["id"]) if t.state == optuna.trial.TrialState.RUNNING
+                    and t.user_attrs.get("worker", "").split(":")[1:2] == [str(victim.pid)]]
+            if held:
+                backend.kill9(victim)
+                return held
+            return None
+
+        held = wait_for(victim_mid_trial, 600, "half the trials, the victim mid-trial", interval_s=0.02)
+        assert held != "final", backend.logs()
         final = _wait_final(api, study["id"], backend)
         assert final["state"] == "succeeded", backend.logs()
         total = api.client.get(f"/api/v1/optimisation/{study['id']}/designs", headers=api.headers).json()["total"]
@@ -144,14 +155,17 @@ def test_kill9_of_one_worker_halfway_still_ends_with_exactly_n_trials(backend):
         jobs = [api.job(j) for j in study["job_ids"]]
         assert all(j["state"] == "succeeded" for j in jobs)
         assert max(j["attempts"] for j in jobs) == 2, "the killed worker's lane was re-queued by the reaper"
-        trials = _optuna_trials(study["id"])
-        failed = [t for t in trials if t.state == optuna.trial.TrialState.FAIL]
-        retried = [t for t in trials if t.system_attrs.get("failed_trial") in {f.number for f in failed}]
-        states = {str(st): sum(t.state == st for t in trials) for st in optuna.trial.TrialState}
-        assert failed and retried, f"the killed worker's running trial was failed by heartbeat and retried: {states}"
-        for r in retried:
-            original = next(f for f in failed if f.number == r.system_attrs["failed_trial"])
-            assert r.params == original.params, (r.number, r.state, r.params, original.number, original.params)
+        trials = {t.number: t for t in _optuna_trials(study["id"])}
+        killed = trials[held[0]]
+        print("killed trial", killed.number, killed.state)
+        # Failed by its stale heartbeat unless it finished in the instant before the kill.
+        if killed.state == optuna.trial.TrialState.FAIL:
+            retried = [t for t in trials.values() if t.system_attrs.get("failed_trial") == killed.number]
+            assert len(retried) == 1 and retried[0].state == optuna.trial.TrialState.COMPLETE, retried
+            assert retried[0].params == killed.params, "the retry evaluates the killed trial's design again"
+            assert killed.number not in _stored_numbers(study["id"])
+        else:
+            assert killed.state == optuna.trial.TrialState.COMPLETE and killed.number in _stored_numbers(study["id"])
         from app.core.db import session_scope
         from app.optimisation.models import OptimisationDesign
 

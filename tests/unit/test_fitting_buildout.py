@@ -121,3 +121,22 @@ def test_bad_builds_name_the_field():
     with pytest.raises(BuildError) as err:
         build_out(p, Build(butt_trim_in=3.0, playing_length_in=44.0))
     assert err.value.field == "butt_trim_in"
+
+
+def test_a_lab_chart_file_is_read_and_gaps_between_bands_are_refused(tmp_path):
+    import json
+
+    doc = load_chart().to_dict()
+    own = json.loads(json.dumps(doc))
+    own["name"] = "lab-chart"
+    own["bands"][3]["min_cpm"] = 252.0  # S no longer starts where R ends
+    path = tmp_path / "chart.json"
+    path.write_text(json.dumps(own))
+    with pytest.raises(Exception) as err:
+        load_chart(str(path))
+    assert getattr(err.value, "field", None) == "bands"
+    own["bands"][3]["min_cpm"] = 250.0
+    path.write_text(json.dumps(own))
+    chart = load_chart(str(path))
+    assert chart.name == "lab-chart" and chart.label(255.0) == "S"
+    assert build_out(_shaft(), Build(), chart=chart).chart_name == "lab-chart"

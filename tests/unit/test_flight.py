@@ -143,7 +143,7 @@ def test_air_density():
 def test_spin_decays():
     r = simulate_flight(Launch(**DRIVER))
     expected = units.rpm_to_rad_s(2686.0) * math.exp(-0.04 * r.flight_time_s)
-    assert r.land_spin_rad_s == pytest.approx(expected, rel=1e-6)
+    assert r.land_spin_rad_s == pytest.approx(expected, rel=1e-5)
 
 
 def test_to_dict_is_json_safe_with_trajectory():

@@ -36,6 +36,7 @@ say the model misfits more than that.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -175,7 +176,7 @@ def _check_readings(readings, clamp_model: str) -> list[CalibrationReading]:
             raise CalibrationError("profile", "must be an EIProfile", i)
         for name, allow_zero in (("cantilever_mm", False), ("measured_cpm", False), ("tip_mass_g", True)):
             v = getattr(r, name)
-            if not (isinstance(v, int | float) and math.isfinite(v)) or v < 0 or (v == 0 and not allow_zero):
+            if not (isinstance(v, numbers.Real) and math.isfinite(v)) or v < 0 or (v == 0 and not allow_zero):
                 raise CalibrationError(name, f"must be a finite number {'>=' if allow_zero else '>'} 0, got {v!r}", i)
         if r.cantilever_mm < 50.0:
             raise CalibrationError("cantilever_mm", f"must be at least 50 mm, got {r.cantilever_mm:g}", i)

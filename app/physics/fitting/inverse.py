@@ -38,6 +38,7 @@ does.  The check: the recovered profile run through the independent lab-test mod
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -160,15 +161,16 @@ def _check_inputs(readings, length_mm, mass_kg, balance_point_mm, sigma_cpm, spa
         raise InverseError("readings", "at least one frequency reading is needed")
     for name, v in (("length_mm", length_mm), ("mass_kg", mass_kg), ("sigma_cpm", sigma_cpm),
                     ("spacing_mm", spacing_mm)):
-        if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+        if not (isinstance(v, numbers.Real) and math.isfinite(v) and v > 0):
             raise InverseError(name, f"must be a finite number > 0, got {v!r}")
     if balance_point_mm is not None and not (length_mm / 3 <= balance_point_mm <= 2 * length_mm / 3):
         raise InverseError("balance_point_mm", f"must lie within [{length_mm / 3:.1f}, {2 * length_mm / 3:.1f}] mm")
     for i, r in enumerate(readings, start=1):
         for name in ("cantilever_mm", "measured_cpm", "tip_mass_g"):
             v = getattr(r, name)
-            if not (isinstance(v, int | float) and math.isfinite(v)) or v < 0 or (v == 0 and name != "tip_mass_g"):
-                raise InverseError(name, f"must be a finite number > 0, got {v!r}", i)
+            allow_zero = name == "tip_mass_g"
+            if not (isinstance(v, numbers.Real) and math.isfinite(v)) or v < 0 or (v == 0 and not allow_zero):
+                raise InverseError(name, f"must be a finite number {'>=' if allow_zero else '>'} 0, got {v!r}", i)
         if r.cantilever_mm > length_mm:
             raise InverseError("cantilever_mm", f"{r.cantilever_mm:g} mm is longer than the shaft ({length_mm:g} mm)", i)
         if r.cantilever_mm < MIN_CANTILEVER_MM:

@@ -790,7 +790,11 @@ def run_swing(club: ClubModel, swing: RobotSwing, plane_angle_deg: float, *, rec
     t = 0.0
     t_stop = swing.max_time_s if t_end_s is None else t_end_s
     if not record_energy:
-        return _run_compiled(sys_, q, qd, h, t_stop, record, stop_at_impact)
+        try:
+            return _run_compiled(sys_, q, qd, h, t_stop, record, stop_at_impact)
+        except np.linalg.LinAlgError:
+            # A NaN reached the solver: the explicit step could not follow this motion.
+            raise SwingInputError("swing", "the integration diverged; reduce dt_s") from None
     hist = SwingHistory()
     work = 0.0
     damp_work = 0.0

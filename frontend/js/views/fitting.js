@@ -369,7 +369,8 @@ async function showInverse(el, out) {
       h("p", { class: "muted", id: "inv-summary" },
         `Reproduces every reading within ${out.max_check_error_cpm.toFixed(2)} cpm (independent lab-test model). `
         + `Smoothing chosen by the discrepancy principle: α = ${out.alpha.toExponential(1)}, χ² = ${out.chi2.toFixed(2)} for ${out.readings.length} readings`
-        + (out.discrepancy_met ? "." : " — the readings could not be met within their noise; check them.")),
+        + (out.discrepancy_met ? "." : " — the readings could not be met within their noise; check them.")
+        + (out.clamp_log_k_std ? " The band includes the machine's clamp calibration uncertainty." : "")),
       h("div", { id: "inv-chart", class: "chart tall", role: "img", "aria-label": "Estimated EI with its uncertainty band" })),
     h("div", { class: "panel" }, h("h2", {}, "Check: readings against the estimated profile"),
       h("table", { class: "data", id: "inv-check" },

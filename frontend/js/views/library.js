@@ -30,7 +30,7 @@ export function loadSelection() {
   }
 }
 
-function saveSelection(selection) {
+export function saveSelection(selection) {
   sessionStorage.setItem(SELECTION_KEY, JSON.stringify([...selection].map(([id, name]) => ({ id, name }))));
 }
 

@@ -6,6 +6,7 @@ import { jobs as jobsApi, newIdempotencyKey, shafts as shaftsApi } from "../api.
 import { modelProfile, PALETTE, plot } from "../charts.js";
 import { emptyState, errorPanel, formatDate, h, loading, replaceChildren } from "../dom.js";
 import { axisTitle, CPM_PER_HZ, fmt, fromApi, show, unit } from "../units.js";
+import { loadSelection, saveSelection } from "./library.js";
 
 const ANALYSIS_POLL_MS = 1000;
 const ANALYSIS_POLL_LIMIT = 120;
@@ -192,6 +193,17 @@ async function drawEi(shaft, measurements) {
   });
 }
 
+// "Compare with…": put this shaft in the library selection and let the fitter pick the others.
+function compareLink(shaft) {
+  const link = h("a", { class: "button", href: "#/library", id: "compare-with" }, "Compare with…");
+  link.addEventListener("click", () => {
+    const selection = loadSelection();
+    selection.set(String(shaft.id), shaft.name);
+    saveSelection(selection);
+  });
+  return link;
+}
+
 export function render(container, [shaftId]) {
   let stopped = false;
   let pollTimer = null;
@@ -216,7 +228,7 @@ export function render(container, [shaftId]) {
       h("div", { class: "toolbar" },
         h("h1", { class: "grow", id: "shaft-name" }, shaft.name,
           h("span", { class: "muted" }, ` ${[shaft.manufacturer, shaft.model, shaft.flex].filter(Boolean).join(" · ")}`)),
-        h("a", { class: "button", href: `#/compare?ids=${encodeURIComponent(shaft.id)}` }, "Compare with…"),
+        compareLink(shaft),
         h("a", { class: "button", href: `#/swing?shaft=${encodeURIComponent(shaft.id)}` }, "Swing it")),
       h("div", { class: "stats panel" },
         stat("Length", fmt("length", fromApi.in(shaft.length_in))),

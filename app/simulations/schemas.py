@@ -1,0 +1,87 @@
+"""Request bodies of ``/api/v1/simulations`` (issue 5).
+
+Units are in the field names (mph, deg, rpm, mm, in, g).  Ranges here are the coarse ones; the
+physics checks the rest and its errors come back as 422s naming the field.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from app.shafts.schemas import PointIn
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class AirIn(_Strict):
+    temperature_c: float = Field(default=15.0, ge=-60, le=60)
+    altitude_m: float = Field(default=0.0, ge=-500, le=6000)
+    pressure_pa: float | None = Field(default=None, ge=30000, le=110000)
+    relative_humidity_pct: float = Field(default=0.0, ge=0, le=100)
+    wind_mph: float = Field(default=0.0, ge=0, le=60)
+    wind_toward_deg: float = Field(default=0.0, ge=-360, le=360, description="0 = helping, + right")
+
+
+class FlightIn(_Strict):
+    ball_speed_mph: float = Field(gt=0, le=250)
+    launch_deg: float = Field(ge=-30, le=80)
+    spin_rpm: float = Field(ge=0, le=15000)
+    spin_axis_deg: float = Field(default=0.0, ge=-90, le=90, description="+ right (fade)")
+    direction_deg: float = Field(default=0.0, ge=-90, le=90, description="+ right")
+    air: AirIn = Field(default_factory=AirIn)
+    coefficient_set: str | None = Field(default=None, max_length=64)
+    include_trajectory: bool = True
+
+
+class HeadIn(_Strict):
+    kind: Literal["driver", "7-iron"] = "driver"
+    mass_g: float | None = Field(default=None, ge=100, le=400)
+    cor: float | None = Field(default=None, ge=0, le=0.83)
+    friction: float | None = Field(default=None, ge=0, le=2)
+
+
+class ImpactIn(_Strict):
+    club_speed_mph: float = Field(gt=0, le=160)
+    dynamic_loft_deg: float = Field(ge=-5, le=70)
+    attack_deg: float = Field(default=0.0, ge=-20, le=20)
+    path_deg: float = Field(default=0.0, ge=-20, le=20)
+    face_to_path_deg: float = Field(default=0.0, ge=-30, le=30, description="+ open")
+    impact_height_mm: float = Field(default=0.0, ge=-30, le=30)
+    impact_toe_mm: float = Field(default=0.0, ge=-40, le=40)
+    head: HeadIn = Field(default_factory=HeadIn)
+    air: AirIn = Field(default_factory=AirIn)
+    coefficient_set: str | None = Field(default=None, max_length=64)
+
+
+class ProfileIn(_Strict):
+    """A shaft given inline."""
+
+    points: list[PointIn] = Field(min_length=3, max_length=2000, description="EI points, tip to butt")
+    length_in: float = Field(gt=0, le=60)
+    mass_g: float = Field(gt=0, le=500)
+    balance_point_in: float | None = Field(default=None, gt=0, le=60)
+
+
+class SwingIn(_Strict):
+    shaft_id: int | None = Field(default=None, ge=1, le=2**63 - 1, description="A shaft of the lab (latest measurement)")
+    profile: ProfileIn | None = None
+    head_speed_mph: float = Field(ge=60, le=140)
+    drive: Literal["prescribed", "moments"] = "prescribed"
+    tempo_s: float = Field(default=0.28, ge=0.1, le=1.0)
+    torque_deg: float = Field(default=4.0, ge=0.5, le=15)
+    n_modes: int = Field(default=3, ge=0, le=6)
+    impact_height_mm: float = Field(default=0.0, ge=-30, le=30)
+    impact_toe_mm: float = Field(default=0.0, ge=-40, le=40)
+    head: HeadIn = Field(default_factory=HeadIn)
+    air: AirIn = Field(default_factory=AirIn)
+    include_history: bool = False
+
+    @model_validator(mode="after")
+    def _one_source(self):
+        if (self.shaft_id is None) == (self.profile is None):
+            raise ValueError("give exactly one of shaft_id and profile")
+        return self
