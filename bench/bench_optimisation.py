@@ -44,14 +44,6 @@ def make_database() -> str:
     from app.core.migrate import upgrade
 
     upgrade(url, "head")
-    from app.core.db import Base
-    from app.core.models_registry import import_all_models
-
-    import_all_models()
-    engine = create_engine(url)
-    Base.metadata.create_all(engine, tables=[Base.metadata.tables["optimisation_studies"],
-                                             Base.metadata.tables["optimisation_designs"]])
-    engine.dispose()
     return url
 
 

@@ -98,7 +98,7 @@ def main() -> None:
     print(f"tune to 110 mph (warm)                                            {tune_warm_s:8.2f} s")
     print(f"equations of motion, one evaluation: compiled {eval_c * 1e6:7.1f} us, numpy reference "
           f"{eval_ref * 1e6:7.1f} us, ratio {eval_ref / eval_c:6.1f}x")
-    print(f"flight alone (fixed-step RK4, 0.08 s)                      median {flight_s * 1e3:8.3f} ms   target < 2 ms")
+    print(f"flight alone (fixed-step RK4, 1/16 s)                    median {flight_s * 1e3:8.3f} ms   target < 2 ms")
     print(f"flight alone, CPU time of this process                     median {flight_cpu_s * 1e3:8.3f} ms")
     print(f"same flight by solve_ivp RK45 rtol 1e-8                     median {ivp_s * 1e3:8.3f} ms")
     print(f"ratio solve_ivp / RK4                                              {ivp_s / flight_s:8.1f}x")

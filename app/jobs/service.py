@@ -116,12 +116,23 @@ def publish(job_ids: list[int]) -> list[int]:
                                          producer=producer)
                     sent.append(job_id)
     except Exception as exc:  # kombu raises transport-specific errors; all mean "not sent"
-        log.warning("jobs %s not published (%s: %s); the reaper will publish them",
-                    [j for j in job_ids if j not in sent], type(exc).__name__, exc)
+        unsent = [j for j in job_ids if j not in sent]
+        log.warning("jobs %s not published (%s: %s); the reaper will publish them", unsent,
+                    type(exc).__name__, exc)
+        _mark_published(unsent, None)
     if sent:
-        with session_scope() as s:
-            s.execute(update(Job).where(Job.id.in_(sent)).values(published_at=utcnow()))
+        _mark_published(sent, utcnow())
     return sent
+
+
+def _mark_published(job_ids: list[int], when: datetime | None) -> None:
+    # Bookkeeping only: if it fails, the reaper's rules still find the job (at worst one duplicate
+    # message, which is a no-op), so the caller's committed work must not turn into an error.
+    try:
+        with session_scope() as s:
+            s.execute(update(Job).where(Job.id.in_(job_ids)).values(published_at=when))
+    except Exception as exc:
+        log.warning("jobs %s: could not record published_at (%s)", job_ids, exc)
 
 
 # --- reading and cancelling ------------------------------------------------------------------
@@ -257,7 +268,9 @@ def run_claimed_chunk(claim: Claim, owner: str, check_cancelled, report) -> bool
             _finish(s, job, owner)
             return False
         s.execute(update(Job).where(Job.id == claim.job_id, Job.lease_owner == owner)
-                  .values(progress_done=done, lease_owner=None, heartbeat_at=utcnow(), published_at=None,
+                  # "Being published" (by the caller, next): the reaper leaves it alone unless the
+                  # publish fails and says so with NULL.
+                  .values(progress_done=done, lease_owner=None, heartbeat_at=utcnow(), published_at=utcnow(),
                           message=f"{done} of {job.progress_total} chunks done"))
         return True
 

@@ -16,7 +16,7 @@ from datetime import timedelta
 
 from argon2 import PasswordHasher
 from argon2.exceptions import InvalidHashError, VerificationError
-from sqlalchemy import select
+from sqlalchemy import delete, or_, select
 from sqlalchemy.orm import Session
 
 from app.core.db import utcnow
@@ -200,6 +200,9 @@ def start_web_session(session: Session, user: User) -> tuple[WebSession, str]:
     """Open a browser session for a user; returns the row and the cookie token (stored hashed)."""
     token, token_hash = new_session_token()
     now = utcnow()
+    # The user's dead sessions are of no further use; dropping them here keeps the table small.
+    session.execute(delete(WebSession).where(WebSession.user_id == user.id,
+                                             or_(WebSession.expires_at < now, WebSession.revoked_at.is_not(None))))
     row = WebSession(user_id=user.id, token_hash=token_hash, csrf_token=new_csrf_token(), created_at=now,
                      expires_at=now + timedelta(hours=get_settings().session_ttl_hours))
     session.add(row)

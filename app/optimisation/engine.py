@@ -313,9 +313,9 @@ class _ChunkRun:
     chunk_index: int
 
     def objective(self, trial: optuna.Trial):
-        # Which worker process group holds the trial while it runs (operators, and the kill test).
-        trial.set_user_attr("worker", f"{os.uname().nodename}:{os.getpgrp()}:{os.getpid()}")
         values = {v.name: trial.suggest_float(v.name, v.low, v.high) for v in self.problem.parameterisation.variables()}
+        # Which worker process group evaluates the design (operators, and the kill test).
+        trial.set_user_attr("worker", f"{os.uname().nodename}:{os.getpgrp()}:{os.getpid()}")
         ev = dz.evaluate_design(values, self.problem)
         for key, value in (("job_id", self.job_id), ("lane", self.lane), ("chunk_index", self.chunk_index),
                            ("constraints", ev.constraint_values), ("responses", dz._clean(ev.responses)),

@@ -2,22 +2,21 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated
 
-from fastapi import APIRouter, Body, Query
+from fastapi import APIRouter, Query
 
 from app.audit.service import record
 from app.core.db import SessionDep
 from app.core.security import JobsPrincipal, ReadPrincipal
 from app.optimisation import service
-from app.optimisation.schemas import DesignPage, StudyOut
+from app.optimisation.schemas import DesignPage, StudyIn, StudyOut
 
 router = APIRouter(prefix="/api/v1/optimisation", tags=["optimisation"])
 
 
 @router.post("", status_code=202, response_model=StudyOut)
-def create_study(session: SessionDep, principal: JobsPrincipal,
-                 body: Annotated[dict[str, Any], Body(description="A StudyIn (see the schema)")]) -> dict:
+def create_study(body: StudyIn, session: SessionDep, principal: JobsPrincipal) -> dict:
     """Queue a study: one ``optimisation`` job per lane, all sharing one Optuna study."""
     study = service.create_study(session, principal.lab_id, body, user_id=principal.user_id,
                                  api_key_id=principal.api_key_id)

@@ -454,7 +454,7 @@ def _hermite(p0, m0, p1, m1, h, tau):
 
 def simulate_flight(launch: Launch, air: AirConditions | None = None, ball: Ball | None = None, *,
                     coefficient_set: str | CoefficientSet = DEFAULT_COEFFICIENT_SET,
-                    dt_s: float = 0.08, max_time_s: float = 20.0,
+                    dt_s: float = 0.0625, max_time_s: float = 20.0,
                     start_height_m: float = 0.0) -> FlightResult:
     """Fly a ball from its launch to its return to the launch height.
 
@@ -469,7 +469,7 @@ def simulate_flight(launch: Launch, air: AirConditions | None = None, ball: Ball
     coefficient_set : str or CoefficientSet
         A set name from ``data/flight_coefficients.json`` or a loaded set.
     dt_s : float
-        Fixed RK4 step, s.  0.08 s keeps the carry within about 1 mm of a tight adaptive solve
+        Fixed RK4 step, s.  0.0625 s keeps the carry within 0.5 mm of a tight adaptive solve
         (tests/unit/test_flight.py).
     max_time_s : float
         Give up after this long (a ball that has not landed raises).

@@ -109,9 +109,9 @@ def swing(session: Session, lab_id: int, body: SwingIn) -> dict:
     profile = _profile(session, lab_id, body)
     try:
         head = _head(body.head)
-        robot = RobotSwing(drive=body.drive, downswing_time_s=body.tempo_s,
-                           roll_open_deg=45.0 if body.drive == "prescribed" else 0.0,
-                           wrist_release_s=0.14 if body.drive == "prescribed" else 0.12)
+        robot = RobotSwing(drive=body.drive, downswing_time_s=body.tempo_s)
+        if body.drive == "moments":
+            robot = replace(robot, roll_open_deg=0.0, wrist_release_s=0.12)
         options = ShotOptions(n_modes=body.n_modes, torque_deg=body.torque_deg, impact_height_mm=body.impact_height_mm,
                               impact_toe_mm=body.impact_toe_mm, record_history=body.include_history)
         tuned = tune_swing(profile, robot, head, head_speed_mph=body.head_speed_mph, options=options)

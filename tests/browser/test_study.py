@@ -14,6 +14,7 @@ def test_small_study_shows_convergence_scatter_profiles_and_table(page, shot):
     page.fill("#job-name", "browser study")
     page.fill("#job-n_trials", "4")
     page.fill("#job-trials_per_chunk", "2")
+    shot(page, "jobs-study-form")
     page.click("#job-start")
     page.wait_for_selector("#study-status, #job-form .error-panel", timeout=60_000)
     errors = page.locator("#job-form .error-panel")

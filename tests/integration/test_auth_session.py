@@ -246,3 +246,13 @@ def test_admin_creates_users_in_own_lab_with_validation(client):
     names = [u["username"] for u in client.get("/api/v1/lab/users").json()]
     assert names == [n("boss"), n("fit2")]
     assert login(TestClient(client.app), "fit2", "longenough1").status_code == 200
+
+
+def test_logging_in_again_drops_the_users_dead_sessions(client):
+    make_user()
+    csrf = login(client).json()["csrf_token"]
+    assert client.post("/api/v1/auth/logout", headers={security.CSRF_HEADER: csrf}).status_code == 204
+    login(client)
+    with session_scope() as s:
+        rows = web_sessions(s)
+        assert len(rows) == 1 and rows[0].revoked_at is None

@@ -17,17 +17,17 @@ from __future__ import annotations
 import json
 import math
 import os
+import secrets
 
 import pytest
 from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pydantic import ValidationError
-from sqlalchemy import func, select
+from sqlalchemy import func, inspect, select
 
 from app.audit.integrity import integrity_problems
-from app.core.db import Base, get_engine, reset_engine, session_factory, session_scope
-from app.core.models_registry import import_all_models
+from app.core.db import Base, reset_engine, session_factory, session_scope
 from app.labs import service as labs
 from app.shafts import service
 from app.shafts.csv import parse_ei_csv
@@ -35,6 +35,7 @@ from app.shafts.errors import ConflictError, InputError
 from app.shafts.models import MeasurementSet
 from app.shafts.schemas import BulkImport, MeasurementIn, ShaftCreate, ShaftFields
 
+pytestmark = pytest.mark.slow
 SCALE = float(os.environ.get("SHAFTLAB_FUZZ_SCALE", "1"))
 N_CSV_PARSE = int(5000 * SCALE)
 N_CSV_SERVICE = int(1500 * SCALE)
@@ -199,16 +200,16 @@ def json_bodies(draw) -> bytes:
 
 
 @pytest.fixture()
-def db(tmp_path, monkeypatch):
-    monkeypatch.setenv("DATABASE_URL", f"sqlite:///{tmp_path / 'fuzz.db'}")
+def db(sqlite_url, tmp_path, monkeypatch):
+    """The migrated SQLite session database of tests/conftest.py, and a lab of this test's own."""
+    monkeypatch.setenv("DATABASE_URL", sqlite_url)
     monkeypatch.setenv("DATA_DIR", str(tmp_path))
+    monkeypatch.delenv("BROKER_URL", raising=False)
     monkeypatch.setenv("WRITE_RATE_PER_MINUTE", "1000000")
     monkeypatch.setenv("MAX_CSV_ROWS", str(MAX_ROWS))
     reset_engine()
-    import_all_models()
-    Base.metadata.create_all(get_engine())
     with session_scope() as s:
-        lab = labs.create_lab(s, "fuzz")
+        lab = labs.create_lab(s, f"fuzz-{secrets.token_hex(4)}")
         _, key = labs.create_api_key(s, lab.id, "read,write", "fitter")
     yield lab.id, key
     reset_engine()
@@ -323,8 +324,10 @@ def test_json_import_pipeline_rejects_cleanly_and_stores_only_valid_shafts(db):
 
 def _row_counts() -> dict[str, int]:
     with session_scope() as s:
+        existing = set(inspect(s.connection()).get_table_names())
         return {t.name: s.scalar(select(func.count()).select_from(t)) for t in Base.metadata.sorted_tables
-                if t.name not in ("rate_counters", "jobs", "job_chunks", "audit_events", "api_keys")}
+                if t.name in existing
+                and t.name not in ("rate_counters", "jobs", "job_chunks", "audit_events", "api_keys")}
 
 
 REQUEST_KINDS = ("csv_upload", "json_create", "json_measurement", "csv_measurement", "bulk")

@@ -137,3 +137,21 @@ def test_redis_restart_mid_job_finishes_and_api_keeps_answering(redis_backend, p
             assert later["state"] == "succeeded" and later["state"] in FINAL
     finally:
         redis_backend.apply()
+
+
+def test_two_workers_share_jobs_and_run_each_chunk_once(backend):
+    """Two workers (each with its reaper) on one queue: every chunk of every job runs exactly once."""
+    first = backend.start_worker(wait_ready=False)
+    backend.start_worker()
+    wait_for(lambda: b" ready." in first.log_path.read_bytes(), 30, "the first worker")
+    with api_for_new_lab() as api:
+        jobs = [api.submit("probe", chunks=4, chunk_ms=250) for _ in range(4)]
+        finals = [api.wait_final(j["id"], 60, backend) for j in jobs]
+        assert [f["state"] for f in finals] == ["succeeded"] * 4, finals
+        pids = set()
+        for job, final in zip(jobs, finals, strict=True):
+            rows = chunk_rows(job["id"])
+            assert [(r["chunk_index"], r["state"], r["attempts"]) for r in rows] == [(i, "done", 1) for i in range(4)]
+            assert final["attempts"] == 1 and final["result"]["chunk_indices"] == [0, 1, 2, 3]
+            pids |= {r["result"]["pid"] for r in rows}
+        assert len(pids) == 2, "both workers took work"

@@ -79,3 +79,23 @@ def test_library_revision_steps_alone(fresh_database, kind):
         downgrade(url, "0001_identity")
         assert not LIBRARY_TABLES & tables(url)
         assert {"labs", "api_keys"} <= tables(url)
+
+
+def test_shaftlab_db_command(tmp_path, monkeypatch, capsys):
+    from app.cli import main
+    from app.core.db import reset_engine
+
+    url = f"sqlite:///{tmp_path / 'cli.db'}"
+    monkeypatch.setenv("DATABASE_URL", url)
+    reset_engine()
+    try:
+        assert main(["db", "upgrade"]) == 0
+        assert LIBRARY_TABLES <= tables(url)
+        assert main(["db", "downgrade", "0001_identity"]) == 0
+        assert not LIBRARY_TABLES & tables(url)
+        assert main(["db", "upgrade", "0002_library"]) == 0
+        assert LIBRARY_TABLES <= tables(url)
+        assert main(["db", "downgrade", "no-such-revision"]) == 2
+        assert "no-such-revision" in capsys.readouterr().err
+    finally:
+        reset_engine()

@@ -10,7 +10,7 @@ from __future__ import annotations
 import optuna
 import pytest
 from jobs_harness import FINAL, api_for_new_lab, backend_context, chunk_rows, wait_for
-from sqlalchemy import create_engine, func, inspect, select
+from sqlalchemy import func, select, text
 
 pytestmark = [pytest.mark.redis, pytest.mark.pg, pytest.mark.slow]
 
@@ -21,16 +21,6 @@ STUDY = {"name": "thesis study (test)", "n_trials": N_TRIALS, "lanes": 2, "trial
 
 @pytest.fixture(scope="module")
 def optimisation_backend(pg_url, tmp_path_factory):
-    from app.core.db import Base
-    from app.core.models_registry import import_all_models
-
-    # Until migration 0006 can land on 0005_fitting, create the two tables beside the migrated schema.
-    engine = create_engine(pg_url)
-    import_all_models()
-    if not inspect(engine).has_table("optimisation_designs"):
-        Base.metadata.create_all(engine, tables=[Base.metadata.tables["optimisation_studies"],
-                                                 Base.metadata.tables["optimisation_designs"]])
-    engine.dispose()
     with backend_context("redis", pg_url, tmp_path_factory.mktemp("optimisation-redis")) as backend:
         yield backend
 
@@ -132,43 +122,50 @@ def test_kill9_of_one_worker_halfway_still_ends_with_exactly_n_trials(backend):
     victim = backend.start_worker()
     backend.start_worker()
     with api_for_new_lab() as api:
-        study = _submit(api, {**STUDY, "seed": 11})
+        # Robust design over three swings (thesis 4.3, "a range of swing speeds"): also a slower trial.
+        study = _submit(api, {**STUDY, "seed": 11, "aggregate": "worst",
+                              "swings": [{"head_speed_mph": v, "time_step_ms": 1.0} for v in (90.0, 105.0, 120.0)]})
+        from app.core.db import session_scope
+        from app.optimisation.models import OptimisationDesign, OptimisationStudy
+
+        with session_scope() as s:
+            optuna_name = s.get(OptimisationStudy, study["id"]).optuna_study_name
+        held_sql = text("SELECT t.number FROM optuna.trials t JOIN optuna.studies s ON s.study_id = t.study_id "
+                        "JOIN optuna.trial_user_attributes a ON a.trial_id = t.trial_id "
+                        "WHERE s.study_name = :name AND t.state = 'RUNNING' AND a.key = 'worker' "
+                        "AND a.value_json LIKE :pgid")
+
         def victim_mid_trial():
-            # Halfway, and the victim is evaluating a trial (so it dies holding one).
-            if _study(api, study["id"])["state"] in FINAL:
-                return "final"
-            if len(_stored_numbers(study["id"])) < N_TRIALS // 2:
-                return None
-            held = [t.number for t in _optuna_trials(study["id"]) if t.state == optuna.trial.TrialState.RUNNING
-                    and t.user_attrs.get("worker", "").split(":")[1:2] == [str(victim.pid)]]
+            # Halfway, and the victim is evaluating a trial: one cheap query, then the kill at once.
+            with session_scope() as s:
+                done = s.scalar(select(func.count()).where(OptimisationDesign.study_id == study["id"]))
+                if done < N_TRIALS // 2:
+                    return None
+                held = list(s.scalars(held_sql, {"name": optuna_name, "pgid": f"%:{victim.pid}:%"}))
             if held:
                 backend.kill9(victim)
                 return held
-            return None
+            return "final" if _study(api, study["id"])["state"] in FINAL else None
 
         held = wait_for(victim_mid_trial, 600, "half the trials, the victim mid-trial", interval_s=0.02)
         assert held != "final", backend.logs()
         final = _wait_final(api, study["id"], backend)
         assert final["state"] == "succeeded", backend.logs()
-        total = api.client.get(f"/api/v1/optimisation/{study['id']}/designs", headers=api.headers).json()["total"]
-        _check_exact(study["id"], total)
+        page = api.client.get(f"/api/v1/optimisation/{study['id']}/designs", headers=api.headers).json()
+        _check_exact(study["id"], page["total"])
+        assert all(len(d["per_swing"]) == 3 for d in page["items"]), "every design swung at 90, 105 and 120 mph"
+        assert {round(r["head_speed_mph"]) for r in page["items"][0]["per_swing"]} == {90, 105, 120}
         jobs = [api.job(j) for j in study["job_ids"]]
         assert all(j["state"] == "succeeded" for j in jobs)
         assert max(j["attempts"] for j in jobs) == 2, "the killed worker's lane was re-queued by the reaper"
         trials = {t.number: t for t in _optuna_trials(study["id"])}
         killed = trials[held[0]]
-        print("killed trial", killed.number, killed.state)
-        # Failed by its stale heartbeat unless it finished in the instant before the kill.
-        if killed.state == optuna.trial.TrialState.FAIL:
-            retried = [t for t in trials.values() if t.system_attrs.get("failed_trial") == killed.number]
-            assert len(retried) == 1 and retried[0].state == optuna.trial.TrialState.COMPLETE, retried
-            assert retried[0].params == killed.params, "the retry evaluates the killed trial's design again"
-            assert killed.number not in _stored_numbers(study["id"])
-        else:
-            assert killed.state == optuna.trial.TrialState.COMPLETE and killed.number in _stored_numbers(study["id"])
-        from app.core.db import session_scope
-        from app.optimisation.models import OptimisationDesign
-
+        # The victim died mid-evaluation: its trial is failed by the stale heartbeat and retried once.
+        assert killed.state == optuna.trial.TrialState.FAIL, killed.state
+        retried = [t for t in trials.values() if t.system_attrs.get("failed_trial") == killed.number]
+        assert len(retried) == 1 and retried[0].state == optuna.trial.TrialState.COMPLETE, retried
+        assert retried[0].params == killed.params, "the retry evaluates the killed trial's design again"
+        assert killed.number not in _stored_numbers(study["id"]) and retried[0].number in _stored_numbers(study["id"])
         with session_scope() as s:
             per_chunk = list(s.execute(select(OptimisationDesign.lane, OptimisationDesign.chunk_index, func.count())
                                        .where(OptimisationDesign.study_id == study["id"])

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import re
+import secrets
 
 import pytest
 import schemathesis
@@ -23,11 +24,11 @@ from schemathesis import GenerationMode
 from sqlalchemy import func, select, update
 
 from app.audit.integrity import integrity_problems
-from app.core.db import Base, get_engine, reset_engine, session_scope
-from app.core.models_registry import import_all_models
+from app.core.db import reset_engine, session_scope
 from app.labs import service
 from app.labs.models import ApiKey
 
+pytestmark = pytest.mark.slow
 EXAMPLES = int(os.environ.get("SHAFTLAB_SCHEMATHESIS_EXAMPLES", "15"))
 POINTS = [{"position_mm": float(x), "ei_nm2": 25.0 + 0.04 * x} for x in range(0, 1101, 100)]
 # Logging in and out is about browser cookies; the key-authenticated run has nothing to find there
@@ -36,19 +37,15 @@ SKIP = {("POST", "/api/v1/auth/login"), ("POST", "/api/v1/auth/logout")}
 
 
 @pytest.fixture()
-def app(tmp_path, monkeypatch):
-    monkeypatch.setenv("DATABASE_URL", f"sqlite:///{tmp_path / 'st.db'}")
-    monkeypatch.setenv("DATA_DIR", str(tmp_path))
+def app(app_env, monkeypatch):
+    """The real app on the migrated session database of tests/conftest.py (SQLite and PostgreSQL)."""
     # Rate limits are tested elsewhere; here they would only turn the run into 429s.
     monkeypatch.setenv("WRITE_RATE_PER_MINUTE", "1000000")
     monkeypatch.setenv("JOB_RATE_PER_MINUTE", "1000000")
     reset_engine()
-    import_all_models()
-    Base.metadata.create_all(get_engine())
     from app.main import create_app
 
-    yield create_app()
-    reset_engine()
+    return create_app()
 
 
 def seed(client: TestClient, headers: dict[str, str]) -> dict[str, list[int]]:
@@ -65,7 +62,8 @@ def seed(client: TestClient, headers: dict[str, str]) -> dict[str, list[int]]:
     r = client.post("/api/v1/jobs", headers=headers, json={"kind": "probe", "params": {}})
     if r.status_code == 202:
         ids["job_id"].append(r.json()["id"])
-    r = client.post("/api/v1/lab/users", headers=headers, json={"username": "seeduser", "password": "a long password"})
+    r = client.post("/api/v1/lab/users", headers=headers, json={"username": f"seed-{secrets.token_hex(4)}",
+                                                                 "password": "a long password"})
     ids["user_id"].append(r.json()["id"])
     r = client.post("/api/v1/lab/api-keys", headers=headers, json={"scopes": ["read"]})
     ids["api_key_id"].append(r.json()["id"])
@@ -111,10 +109,10 @@ def exercise(operation, ids, headers, key_id, server_errors: list[str], calls: d
 def test_no_5xx_for_generated_requests_and_the_database_stays_consistent(app):
     client = TestClient(app)
     with session_scope() as s:
-        lab = service.create_lab(s, "fuzzed")
+        lab = service.create_lab(s, f"fuzzed-{secrets.token_hex(4)}")
         key_row, key = service.create_api_key(s, lab.id, "read,write,jobs", "admin", "schemathesis")
         key_id = key_row.id
-        other = service.create_lab(s, "bystander")
+        other = service.create_lab(s, f"bystander-{secrets.token_hex(4)}")
         service.create_api_key(s, other.id, "read", "fitter")
     headers = {"Authorization": f"Bearer {key}"}
     ids = seed(client, headers)
@@ -190,7 +188,7 @@ def test_hostile_ids_and_bodies_never_give_5xx(app):
     """Deterministic edge cases that random generation may or may not reach, on every route."""
     client = TestClient(app, raise_server_exceptions=False)
     with session_scope() as s:
-        lab = service.create_lab(s, "hostile")
+        lab = service.create_lab(s, f"hostile-{secrets.token_hex(4)}")
         _, key = service.create_api_key(s, lab.id, "read,write,jobs", "admin")
     headers = {"Authorization": f"Bearer {key}"}
     ids = seed(client, headers)

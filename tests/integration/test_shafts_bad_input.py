@@ -307,3 +307,12 @@ def test_json_body_that_is_not_utf8_is_422(api_client, lab_key, shaft, unchanged
     r = api_client.post(f"{API}/{shaft['id']}/measurements", content=b"}\xac\x01\x17",
                         headers={**lab_key.headers, "Content-Type": "application/json"})
     assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body"]
+
+
+def test_bulk_external_id_reused_with_other_points(api_client, lab_key, unchanged):
+    other = [{**p, "ei_nm2": p["ei_nm2"] * 1.2} for p in points()]
+    item = {"name": "dup", "length_in": 45, "mass_g": 65,
+            "measurements": [{"points": points(), "external_id": "a"}, {"points": other, "external_id": "a"}]}
+    r = api_client.post(f"{API}/bulk", json={"shafts": [item]}, headers=lab_key.headers)
+    assert r.status_code == 422
+    assert r.json()["detail"][0]["loc"] == ["body", "shafts", 0, "measurements", 1, "external_id"]

@@ -229,3 +229,21 @@ def test_compiled_loop_matches_python_loop(swing):
     assert fast.time_s == pytest.approx(slow.time_s, abs=1e-12)
     np.testing.assert_allclose(fast.head_cg_velocity_m_s, slow.head_cg_velocity_m_s, rtol=1e-10)
     np.testing.assert_allclose(fast.face_normal, slow.face_normal, atol=1e-12)
+
+
+def test_gj_profile_sets_the_twist_stiffness():
+    from app.physics.swing.club import gj_from_torque_deg
+
+    lf = PROFILE.length_m - 0.1
+    uniform = gj_from_torque_deg(4.0, lf)
+    by_torque = club_for(PROFILE, MEASURED_DRIVER, ShotOptions(torque_deg=4.0)).k_twist_nm_per_rad
+    by_profile = club_for(PROFILE, MEASURED_DRIVER, ShotOptions(gj_position_mm=(0.0, 1143.0),
+                                                                gj_nm2=(uniform, uniform))).k_twist_nm_per_rad
+    assert by_profile == pytest.approx(by_torque, rel=1e-9)
+    # Softer tip in torsion: springs in series, so the whole is softer than the stiff part alone.
+    soft_tip = club_for(PROFILE, MEASURED_DRIVER, ShotOptions(gj_position_mm=(0.0, 300.0, 1143.0),
+                                                              gj_nm2=(0.5 * uniform, uniform, uniform)))
+    assert soft_tip.k_twist_nm_per_rad < by_torque
+    with pytest.raises(SwingInputError) as e:
+        ShotOptions(gj_position_mm=(0.0, 100.0), gj_nm2=(1.0, -1.0))
+    assert e.value.field == "gj_nm2"

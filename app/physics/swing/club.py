@@ -127,9 +127,21 @@ def gj_from_torque_deg(torque_deg: float, length_m: float) -> float:
     return units.NM_PER_FT_LBF * length_m / math.radians(torque_deg)
 
 
+def twist_stiffness_from_gj_profile(position_mm, gj_nm2, x0_m: float, x1_m: float) -> float:
+    """Torsional stiffness (N m/rad) between ``x0_m`` and ``x1_m`` from the tip of a GJ profile.
+
+    ``1 / int dx / GJ(x)``, GJ piecewise linear in the given points (positions from the tip, mm) and
+    held beyond them; the integral by the trapezoidal rule on a 1 mm grid.
+    """
+    x = np.linspace(x0_m, x1_m, max(2, int((x1_m - x0_m) * 1000) + 1))
+    gj = np.interp(x * 1e3, np.asarray(position_mm, dtype=float), np.asarray(gj_nm2, dtype=float))
+    inv = 1.0 / gj
+    return float(1.0 / np.sum(0.5 * (inv[1:] + inv[:-1]) * np.diff(x)))
+
+
 def build_club(profile: EIProfile, head: ClubHead, *, n_modes: int = 2, grip_from_butt_mm: float = 100.0,
                torque_deg: float = 4.0, cg_beyond_tip_mm: float = 20.0, max_element_mm: float = 50.0,
-               gauss_points: int = 3, grip_mass_kg: float = 0.05) -> ClubModel:
+               gauss_points: int = 3, grip_mass_kg: float = 0.05, gj_profile=None) -> ClubModel:
     """Build the flexible club for a shaft profile and head.
 
     Parameters
@@ -154,6 +166,9 @@ def build_club(profile: EIProfile, head: ClubHead, *, n_modes: int = 2, grip_fro
         with it to ~1e-5 in the first frequency and costs a quarter less).
     grip_mass_kg : float
         Grip mass, lumped at the middle of the rigid grip end.
+    gj_profile : (position_mm, gj_nm2) or None
+        A torsional-stiffness profile (positions from the tip); when given it sets the twist
+        stiffness instead of ``torque_deg`` (:func:`twist_stiffness_from_gj_profile`).
     """
     if not (0 <= n_modes <= 6):
         raise ValueError(f"n_modes must be 0-6, got {n_modes}")
@@ -283,11 +298,12 @@ def build_club(profile: EIProfile, head: ClubHead, *, n_modes: int = 2, grip_fro
         rot3[n_pts + k] = -np.cross(e2, d)[:, None] * tip_slope[None, :]
         twist[n_pts + k] = np.cross(e1, d)
     g_fore = np.concatenate([g_pts, np.tile(g_tip, (7, 1, 1))])
-    gj = gj_from_torque_deg(torque_deg, lf)
     return ClubModel(
         n_modes=m, point_mass_kg=np.concatenate([mass_pts, np.full(7, mu)]), rho0=rho0, phi=phi,
         rot2=rot2, rot3=rot3, g_fore=g_fore, twist=twist, k_modal=k_modal,
-        k_twist_nm_per_rad=gj / lf, modal_frequencies_hz=freqs, flexible_length_m=lf, grip_m=grip_m,
+        k_twist_nm_per_rad=(gj_from_torque_deg(torque_deg, lf) / lf if gj_profile is None
+                            else twist_stiffness_from_gj_profile(gj_profile[0], gj_profile[1], 0.0, lf)),
+        modal_frequencies_hz=freqs, flexible_length_m=lf, grip_m=grip_m,
         tip_phi=tip_phi, tip_slope=tip_slope, clamp_curvature=clamp_curv,
         clamp_ei_nm2=float(profile.ei_at(np.array([lf - 1e-6]))[0]),
         head_cg_c=cg, face_centre_c=face_centre, face_normal_c=ax["normal"], face_up_c=ax["face_up"],

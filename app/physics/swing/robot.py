@@ -146,10 +146,10 @@ class RobotSwing:
     roll_inertia_kg_m2: float = 2.0e-3
     plane_angle_deg: float | None = None
     wrist_cock_deg: float = 90.0
-    wrist_release_s: float = 0.14
+    wrist_release_s: float = 0.18
     wrist_hold_stiffness_nm_per_rad: float | None = 80.0
     wrist_hold_damping_nms_per_rad: float = 0.0
-    wrist_release_ramp_s: float = 0.1
+    wrist_release_ramp_s: float = 0.05
     roll_open_deg: float = 45.0
     arm_moment_nm: tuple = ((0.0, 1.0), (0.4, 1.0))
     wrist_moment_nm: tuple = ((0.0, 0.25), (0.4, 0.25))
@@ -767,7 +767,7 @@ def run_swing(club: ClubModel, swing: RobotSwing, plane_angle_deg: float, *, rec
     plane_angle_deg : float
         Swing-plane inclination.
     record : bool
-        Keep time histories (every step).
+        Keep time histories (every step with energy recording, else at most every 1 ms).
     record_energy : bool
         Also record the total energy and the work of the drive and of the damping (tests).
     stop_at_impact : bool
@@ -857,7 +857,9 @@ def _run_compiled(sys_: SwingSystem, q, qd, h, t_stop, record: bool, stop_at_imp
     hist = SwingHistory()
     n = sys_.n
     if record:
-        for row in states:
+        # Histories at 1 ms spacing at most: plenty for plots, half the cost at the default 0.5 ms step.
+        stride = max(1, int(round(1e-3 / h)))
+        for row in states[::stride]:
             tq, qq, vv = float(row[0]), row[1:1 + n].copy(), row[1 + n:].copy()
             _, tau = sys_.accelerations(tq, qq.copy(), vv.copy())
             _record(sys_, hist, tq, qq, vv, tau, False)

@@ -44,6 +44,8 @@ class ShotOptions:
         Clamped bending modes per plane (0 = rigid club).
     torque_deg : float
         Shaft torque figure (deg under 1 ft-lbf) for the torsional stiffness.
+    gj_position_mm, gj_nm2 : tuple of float or None
+        A torsional-stiffness (GJ) profile, positions from the tip; overrides ``torque_deg``.
     grip_from_butt_mm : float
         Where the hands hold the shaft.
     cg_beyond_tip_mm : float
@@ -63,6 +65,8 @@ class ShotOptions:
 
     n_modes: int = 3
     torque_deg: float = 4.0
+    gj_position_mm: tuple | None = None
+    gj_nm2: tuple | None = None
     grip_from_butt_mm: float = 100.0
     cg_beyond_tip_mm: float = 20.0
     max_element_mm: float = 50.0
@@ -77,6 +81,16 @@ class ShotOptions:
             raise SwingInputError("n_modes", "must be an integer 0-6")
         if not (math.isfinite(self.torque_deg) and 0.5 <= self.torque_deg <= 15.0):
             raise SwingInputError("torque_deg", "must be 0.5-15 deg")
+        if (self.gj_position_mm is None) != (self.gj_nm2 is None):
+            raise SwingInputError("gj_nm2", "give both gj_position_mm and gj_nm2, or neither")
+        if self.gj_nm2 is not None:
+            pos, gj = np.asarray(self.gj_position_mm, dtype=float), np.asarray(self.gj_nm2, dtype=float)
+            if pos.ndim != 1 or pos.size < 1 or pos.shape != gj.shape:
+                raise SwingInputError("gj_nm2", "needs one GJ value per position, at least one")
+            if not (np.all(np.isfinite(pos)) and np.all(np.diff(pos) > 0)):
+                raise SwingInputError("gj_position_mm", "must be finite and strictly increasing")
+            if not (np.all(np.isfinite(gj)) and np.all(gj > 0)):
+                raise SwingInputError("gj_nm2", "must be finite and > 0 N m^2")
         if not (math.isfinite(self.grip_from_butt_mm) and 0.0 <= self.grip_from_butt_mm <= 300.0):
             raise SwingInputError("grip_from_butt_mm", "must be 0-300 mm")
         if not (math.isfinite(self.max_element_mm) and 5.0 <= self.max_element_mm <= 200.0):
@@ -113,7 +127,8 @@ def club_for(profile: EIProfile, head: ClubHead, options: ShotOptions) -> ClubMo
     """The flexible club model of a profile and head under the options."""
     return build_club(profile, head, n_modes=options.n_modes, grip_from_butt_mm=options.grip_from_butt_mm,
                       torque_deg=options.torque_deg, cg_beyond_tip_mm=options.cg_beyond_tip_mm,
-                      max_element_mm=options.max_element_mm)
+                      max_element_mm=options.max_element_mm,
+                      gj_profile=None if options.gj_nm2 is None else (options.gj_position_mm, options.gj_nm2))
 
 
 def swing_club(club: ClubModel, swing: RobotSwing, head: ClubHead, *, record: bool = True):

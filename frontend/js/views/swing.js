@@ -8,15 +8,13 @@ import { PALETTE, plot } from "../charts.js";
 import { errorPanel, h, hashQuery, loading, replaceChildren } from "../dom.js";
 import { axisTitle, fmt, fromApi, show, toSI, unit } from "../units.js";
 
-// Head properties offered on the form (ClubHead of app/physics/impact.py, its defaults: the
-// measured driver of physics-notes section 5).
-const HEAD_FIELDS = [
-  { name: "mass_g", label: "Head mass", unitLabel: "g", value: 204 },
-  { name: "loft_deg", label: "Loft", unitLabel: "°", value: 9.8 },
-  { name: "lie_deg", label: "Lie", unitLabel: "°", value: 58 },
-  { name: "cg_depth_mm", label: "CG depth behind face", unitLabel: "mm", value: 42 },
-  { name: "cg_behind_shaft_mm", label: "CG behind shaft axis", unitLabel: "mm", value: 35 },
-  { name: "cg_toe_of_shaft_mm", label: "CG toe-ward of shaft axis", unitLabel: "mm", value: 38 },
+// The swing's settings as POST /api/v1/simulations/swing takes them (app/simulations/schemas.py):
+// the head is a preset (the measured driver of physics-notes section 5, or a 7-iron) with
+// optional overrides; the robot is tuned to the head speed for each shaft.
+const HEAD_KINDS = [["driver", "Driver (measured)"], ["7-iron", "7-iron"]];
+const OPTIONAL_FIELDS = [
+  { name: "mass_g", label: "Head mass (g)", hint: "blank: the preset's", min: 100, max: 400 },
+  { name: "cor", label: "COR", hint: "blank: the preset's, at most 0.83", min: 0, max: 0.83 },
 ];
 
 /** A series from the result in metres, whatever unit its name carries (_m, _mm, _in). */
@@ -49,12 +47,14 @@ async function drawDeflection(runs) {
     const toeDown = seriesM(swing, "toe_down_deflection") ?? seriesM(swing, "toe_down");
     if (!t) return;
     const dash = i === 0 ? "solid" : "dash";
-    if (leadLag) traces.push({ x: show("time", t), y: show("deflection", leadLag), mode: "lines", name: `${run.shaft.name}: lead/lag`, line: { color: PALETTE[0], dash } });
-    if (toeDown) traces.push({ x: show("time", t), y: show("deflection", toeDown), mode: "lines", name: `${run.shaft.name}: toe-down`, line: { color: PALETTE[1], dash } });
+    if (leadLag) traces.push({ x: show("time", t), y: show("deflection", leadLag), mode: "lines", name: `${run.shaft.name}: lead (+) / lag (−)`, line: { color: PALETTE[0], dash } });
+    if (toeDown) traces.push({ x: show("time", t), y: show("deflection", toeDown), mode: "lines", name: `${run.shaft.name}: toe-down (+)`, line: { color: PALETTE[1], dash } });
   });
   await plot("swing-deflection-chart", traces, {
     xaxis: { title: { text: axisTitle("Time in the downswing", "time") } },
-    yaxis: { title: { text: axisTitle("Tip deflection (lead +, toe-down +)", "deflection") }, zeroline: true },
+    yaxis: { title: { text: axisTitle("Head deflection", "deflection") }, zeroline: true },
+    legend: { orientation: "h", y: -0.3 },
+    margin: { l: 70, r: 20, t: 20, b: 90 },
   });
 }
 
@@ -72,19 +72,22 @@ async function drawTrajectory(runs) {
     });
   });
   const d = unit("distance");
+  // Keep the lateral axis symmetric and no narrower than 20 yd, so a straight shot looks straight.
+  const lateral = Math.max(show("distance", fromApi.yd(20)), ...traces.flatMap((t) => t.y.map(Math.abs)));
   await plot("swing-trajectory-chart", traces, {
     scene: {
       xaxis: { title: { text: `Downrange (${d})` } },
-      yaxis: { title: { text: `Right of target (${d})` } },
-      zaxis: { title: { text: `Height (${d})` } },
-      aspectmode: "manual", aspectratio: { x: 2.5, y: 0.8, z: 0.6 },
-      camera: { eye: { x: -1.2, y: -1.9, z: 0.8 } },
+      yaxis: { title: { text: `Right (${d})` }, range: [-lateral, lateral] },
+      zaxis: { title: { text: `Height (${d})` }, rangemode: "tozero" },
+      aspectmode: "manual", aspectratio: { x: 2.4, y: 0.8, z: 0.5 },
+      camera: { eye: { x: -1.5, y: -1.5, z: 0.6 }, center: { x: 0.1, y: 0, z: -0.15 } },
+      domain: { x: [0, 1], y: [0, 1] },
     },
-    margin: { l: 0, r: 0, t: 10, b: 10 },
+    margin: { l: 0, r: 0, t: 0, b: 0 },
+    legend: { orientation: "h", y: 0.02 },
   });
 }
 
-// Rows of the numbers table: label, getter (SI or plain), quantity for units.
 // impact: the head and shaft as the face meets the ball; launch: the ball's launch; flight: the
 // ball flight (ShotResult.to_dict() of app/physics/swing/shot.py).
 const NUMBER_ROWS = [
@@ -146,7 +149,10 @@ export function render(container) {
   const shaftA = h("select", { id: "swing-shaft-a", required: true }, h("option", { value: "" }, "Loading…"));
   const shaftB = h("select", { id: "swing-shaft-b" }, h("option", { value: "" }, "Loading…"));
   const speed = h("input", { id: "swing-head-speed", inputmode: "decimal", value: fmt("speed", fromApi.mph(Number(query.speed ?? 100)), { withUnit: false, digits: 1 }) });
-  const headInputs = Object.fromEntries(HEAD_FIELDS.map((f) => [f.name, h("input", { id: `swing-head-${f.name}`, inputmode: "decimal", value: f.value })]));
+  const tempo = h("input", { id: "swing-tempo", inputmode: "decimal", value: "0.28" });
+  const torque = h("input", { id: "swing-torque", inputmode: "decimal", placeholder: "the shaft's, else 4" });
+  const headKind = h("select", { id: "swing-head-kind" }, HEAD_KINDS.map(([v, label]) => h("option", { value: v }, label)));
+  const optional = Object.fromEntries(OPTIONAL_FIELDS.map((f) => [f.name, h("input", { id: `swing-head-${f.name}`, inputmode: "decimal", placeholder: f.hint })]));
   const message = h("div", { id: "swing-message", "aria-live": "polite" });
   const results = h("div", { id: "swing-results" });
   const run = h("button", { type: "submit", class: "primary", id: "swing-run" }, "Run the swing");
@@ -154,9 +160,13 @@ export function render(container) {
     h("div", { class: "form-grid" },
       h("label", { class: "field" }, "Shaft", shaftA),
       h("label", { class: "field" }, "Compare with (same swing)", shaftB),
-      h("label", { class: "field" }, `Head speed (${unit("speed")})`, speed)),
+      h("label", { class: "field" }, `Head speed at impact (${unit("speed")})`, speed),
+      h("label", { class: "field" }, "Downswing time (s)", tempo),
+      h("label", { class: "field" }, "Shaft torque (°)", torque)),
     h("h2", {}, "Club head"),
-    h("div", { class: "form-grid" }, HEAD_FIELDS.map((f) => h("label", { class: "field" }, `${f.label} (${f.unitLabel})`, headInputs[f.name]))),
+    h("div", { class: "form-grid" },
+      h("label", { class: "field" }, "Head", headKind),
+      OPTIONAL_FIELDS.map((f) => h("label", { class: "field" }, f.label, optional[f.name]))),
     message, h("div", { class: "actions" }, run));
   replaceChildren(container, h("h1", {}, "Swing"), form, results);
 
@@ -165,24 +175,51 @@ export function render(container) {
     .then(([items]) => { shafts = items; })
     .catch((err) => replaceChildren(message, errorPanel(err)));
 
+  function number(input, label, problems, { optional: canBeBlank = false, min = -Infinity, max = Infinity } = {}) {
+    const text = input.value.trim().replace(",", ".");
+    if (!text && canBeBlank) return undefined;
+    const v = Number(text);
+    if (!text || !Number.isFinite(v)) problems.push(`${label} "${input.value}" is not a number`);
+    else if (v < min || v > max) problems.push(`${label} must be between ${min} and ${max}`);
+    return v;
+  }
+
   function readForm() {
     const problems = [];
     if (!shaftA.value) problems.push("choose a shaft");
-    const speedShown = Number(speed.value.replace(",", "."));
-    if (!Number.isFinite(speedShown) || speedShown <= 0) problems.push(`head speed "${speed.value}" is not a speed`);
-    const head = {};
-    for (const f of HEAD_FIELDS) {
-      const v = Number(headInputs[f.name].value.replace(",", "."));
-      if (!Number.isFinite(v)) problems.push(`${f.label.toLowerCase()} "${headInputs[f.name].value}" is not a number`);
-      head[f.name] = v;
-    }
+    const speedShown = number(speed, "head speed", problems);
     const headSpeedMph = toSI("speed", speedShown) / fromApi.mph(1);
-    return { problems, body: { head_speed_mph: headSpeedMph, head } };
+    if (Number.isFinite(headSpeedMph) && (headSpeedMph < 60 || headSpeedMph > 140)) {
+      problems.push(`head speed must be between ${fmt("speed", fromApi.mph(60))} and ${fmt("speed", fromApi.mph(140))}`);
+    }
+    const head = { kind: headKind.value };
+    for (const f of OPTIONAL_FIELDS) {
+      const v = number(optional[f.name], f.label.toLowerCase(), problems, { optional: true, min: f.min, max: f.max });
+      if (v !== undefined) head[f.name] = v;
+    }
+    const body = { head_speed_mph: headSpeedMph, tempo_s: number(tempo, "downswing time", problems, { min: 0.1, max: 1 }), head,
+      include_history: true };
+    const torqueDeg = number(torque, "torque", problems, { optional: true, min: 0.5, max: 15 });
+    return { problems, body, torqueDeg };
+  }
+
+  // The swing answer carries the launch but not the trajectory points, so the same launch is
+  // flown once more through /simulations/flight for the 3D chart (same air, same coefficients).
+  async function swingWithTrajectory(shaft, body, torqueDeg) {
+    const torqueForShaft = torqueDeg ?? shaft.torque_deg ?? undefined;
+    const result = await simulations.swing({ shaft_id: Number(shaft.id), ...body, ...(torqueForShaft ? { torque_deg: torqueForShaft } : {}) });
+    const l = result.launch;
+    const flown = await simulations.flight({
+      ball_speed_mph: l.ball_speed_mph, launch_deg: l.launch_deg, spin_rpm: l.spin_rpm,
+      spin_axis_deg: l.spin_axis_deg, direction_deg: l.direction_deg,
+      coefficient_set: result.flight?.coefficient_set ?? null, include_trajectory: true,
+    });
+    return { ...result, flight: { ...result.flight, trajectory: flown.trajectory } };
   }
 
   form.addEventListener("submit", async (event) => {
     event.preventDefault();
-    const { problems, body } = readForm();
+    const { problems, body, torqueDeg } = readForm();
     if (problems.length) {
       replaceChildren(message, errorPanel({ message: `Check the swing: ${problems.join("; ")}.` }));
       return;
@@ -193,7 +230,9 @@ export function render(container) {
     replaceChildren(results, loading(`Swinging ${chosen.map((s) => s.name).join(" and ")}…`));
     run.disabled = true;
     try {
-      const runs = await Promise.all(chosen.map(async (shaft) => ({ shaft, result: await simulations.swing({ shaft_id: Number(shaft.id), ...body }) })));
+      // One after the other: each swing is a few seconds of CPU on the server.
+      const runs = [];
+      for (const shaft of chosen) runs.push({ shaft, result: await swingWithTrajectory(shaft, body, torqueDeg) });
       replaceChildren(results,
         h("div", { class: "grid-2" },
           h("div", { class: "panel" }, h("h2", {}, "Shaft deflection through the downswing"),

@@ -1,0 +1,74 @@
+"""``shaftlab optimise``: queue an EI-profile optimisation study, or print a study's summary (issue 6).
+
+    shaftlab optimise --lab-id 1 [--spec study.json] [--trials 1000] [--lanes 2] [--wait]
+    shaftlab optimise --lab-id 1 --summary STUDY_ID
+
+The study runs on the job workers (``shaftlab worker``, or the embedded worker of ``shaftlab
+serve``). ``--spec`` is a JSON :class:`app.optimisation.schemas.StudyIn`; omitted, the thesis
+study (Table 8 tube, Table 9 constraints, minimise backspin at 120 mph). Prints one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+from app.commands._common import fail, print_json
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("optimise", help="queue an EI-profile optimisation study or print its summary",
+                                   description=__doc__.splitlines()[0])
+    parser.add_argument("--lab-id", type=int, required=True, help="the lab that owns the study")
+    parser.add_argument("--spec", help="study JSON file (StudyIn); default: the thesis study")
+    parser.add_argument("--trials", type=int, help="finished trials wanted (overrides the spec)")
+    parser.add_argument("--lanes", type=int, help="jobs sharing the study (workers that can run it at once)")
+    parser.add_argument("--wait", action="store_true", help="wait for the study to finish, then print its summary")
+    parser.add_argument("--summary", type=int, metavar="STUDY_ID", help="print a study's Table-10-style summary")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from app.core.db import session_scope
+    from app.optimisation import service
+    from app.shafts.errors import InputError, NotFoundError
+
+    if args.summary is not None:
+        try:
+            with session_scope() as s:
+                print_json(service.summary(s, args.lab_id, args.summary))
+        except NotFoundError as exc:
+            return fail(str(exc))
+        return 0
+    body: dict = {}
+    if args.spec:
+        try:
+            with open(args.spec, encoding="utf-8") as fh:
+                body = json.load(fh)
+        except (OSError, json.JSONDecodeError) as exc:
+            return fail(f"--spec {args.spec}: {exc}")
+    if args.trials is not None:
+        body["n_trials"] = args.trials
+    if args.lanes is not None:
+        body["lanes"] = args.lanes
+    try:
+        with session_scope() as s:
+            study = service.create_study(s, args.lab_id, body)
+            study_id, job_ids = study.id, list(study.job_ids)
+    except InputError as exc:
+        return fail(f"{'.'.join(str(p) for p in exc.loc[1:])}: {exc.msg}")
+    except Exception as exc:  # an unknown lab is a foreign-key failure
+        return fail(f"could not create the study: {type(exc).__name__}: {exc}")
+    if not args.wait:
+        print_json({"study_id": study_id, "job_ids": job_ids})
+        return 0
+    while True:
+        with session_scope() as s:
+            state = service.study_state(s, service.get_study(s, args.lab_id, study_id))
+        if state in ("succeeded", "failed", "cancelled"):
+            break
+        time.sleep(2.0)
+    with session_scope() as s:
+        print_json(service.summary(s, args.lab_id, study_id))
+    return 0 if state == "succeeded" else 1
