@@ -31,6 +31,8 @@ def main() -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=2004)
     parser.add_argument("--out", default=str(ROOT / "test-artifacts" / "thesis-study.json"))
+    parser.add_argument("--max-mass-g", type=float, help="beyond the thesis: a mass ceiling, g")
+    parser.add_argument("--max-stress-mpa", type=float, help="beyond the thesis: allowable bending stress, MPa")
     args = parser.parse_args()
 
     url = make_database()
@@ -54,10 +56,18 @@ def main() -> int:
     t0 = time.monotonic()
     try:
         with session_scope() as s:
-            study = service.create_study(s, lab_id, {
-                "name": "thesis 3.3: minimise backspin, Table 9 constraints", "n_trials": args.trials,
-                "lanes": args.workers, "trials_per_chunk": 25, "seed": args.seed, "n_startup_trials": 30,
-                "swings": [{"head_speed_mph": 120.0, "time_step_ms": 1.0}]})
+            body = {"name": "thesis 3.3: minimise backspin, Table 9 constraints", "n_trials": args.trials,
+                    "lanes": args.workers, "trials_per_chunk": 25, "seed": args.seed, "n_startup_trials": 30,
+                    "swings": [{"head_speed_mph": 120.0, "time_step_ms": 1.0}]}
+            if args.max_mass_g is not None:
+                body["constraints"] = [{"response": "launch_deg", "lower": 7.0, "upper": 15.0},
+                                       {"response": "dispersion_deg", "upper": 15.0},
+                                       {"response": "ball_speed_mph", "lower": 140.0},
+                                       {"response": "y_rotation_rad_s", "upper": 200.0},
+                                       {"response": "mass_g", "upper": args.max_mass_g}]
+            if args.max_stress_mpa is not None:
+                body["max_stress_mpa"] = args.max_stress_mpa
+            study = service.create_study(s, lab_id, body)
             study_id, job_ids = study.id, list(study.job_ids)
         while True:
             time.sleep(5.0)
@@ -91,12 +101,13 @@ def main() -> int:
     load1, load5, _ = os.getloadavg()
     print(f"\n{summary['trials_done']} trials ({summary['feasible_trials']} feasible) in {wall_s / 60:.1f} min "
           f"with {args.workers} workers; load average {load1:.2f} / {load5:.2f}; states {sorted(states)}")
-    print(f"{'design':>12} {'ball mph':>8} {'disp deg':>8} {'launch':>7} {'spin rpm':>8} {'y-rot':>7} {'carry yd':>8}")
+    print(f"{'design':>12} {'ball mph':>8} {'disp deg':>8} {'launch':>7} {'spin rpm':>8} {'y-rot':>7} {'carry yd':>8}"
+          f" {'mass g':>7}")
     for r in summary["rows"]:
         def f(v, w=8, p=1):
             return f"{v:>{w}.{p}f}" if isinstance(v, (int, float)) else f"{'-':>{w}}"
         print(f"{r['design']:>12} {f(r['ball_speed_mph'])} {f(r['dispersion_deg'], 8, 2)} {f(r['launch_deg'], 7, 2)} "
-              f"{f(r['backspin_rpm'], 8, 0)} {f(r['y_rotation_rad_s'], 7, 0)} {f(r['carry_yd'])}")
+              f"{f(r['backspin_rpm'], 8, 0)} {f(r['y_rotation_rad_s'], 7, 0)} {f(r['carry_yd'])} {f(r['mass_g'], 7, 1)}")
     print("\nthesis Table 10 (LS-DYNA, 140 evaluations):")
     for t in summary["thesis_table10"]:
         print(f"{t['evaluation']:>12} {t['ball_speed_mph']:>8.1f} {t['direction_deg']:>8.2f} {t['launch_deg']:>7.2f} "

@@ -23,13 +23,24 @@ from __future__ import annotations
 from pathlib import Path
 
 from celery import Celery
+from kombu.transport import TRANSPORT_ALIASES
 
 from app.core.settings import Settings, get_settings
 
 
+# kombu's filesystem transport with atomic message files (see worker/fs_transport.py).
+TRANSPORT_ALIASES.setdefault("shaftlabfs", "worker.fs_transport:Transport")
+
+
 def filesystem_folders(settings: Settings) -> dict[str, Path]:
     base = (settings.data_dir / "queue").resolve()
-    return {"data": base / "messages", "control": base / "control", "processed": base / "processed"}
+    return {"data": base / "messages", "control": base / "control", "processed": base / "processed",
+            "staging": base / "staging", "taken": base / "taken"}
+
+
+def broker_url(settings: Settings) -> str:
+    url = settings.resolved_broker_url
+    return "shaftlabfs://" if url.startswith("filesystem://") else url
 
 
 def broker_transport_options(settings: Settings) -> dict:
@@ -40,6 +51,7 @@ def broker_transport_options(settings: Settings) -> dict:
             folder.mkdir(parents=True, exist_ok=True)
         return {"data_folder_in": str(folders["data"]), "data_folder_out": str(folders["data"]),
                 "control_folder": str(folders["control"]), "processed_folder": str(folders["processed"]),
+                "staging_folder": str(folders["staging"]), "taken_folder": str(folders["taken"]),
                 "store_processed": False, "polling_interval": 0.05}
     if url.startswith(("redis", "rediss")):
         return {"visibility_timeout": settings.broker_visibility_timeout_s,
@@ -54,7 +66,7 @@ def make_celery(settings: Settings | None = None) -> Celery:
     if settings.broker_visibility_timeout_s <= settings.job_chunk_time_limit_s:
         raise ValueError("broker_visibility_timeout_s must exceed job_chunk_time_limit_s, or Redis would "
                          "deliver a running chunk's message a second time")
-    app = Celery("shaftlab", broker=settings.resolved_broker_url, include=["worker.tasks"])
+    app = Celery("shaftlab", broker=broker_url(settings), include=["worker.tasks"])
     app.conf.update(
         broker_transport_options=broker_transport_options(settings),
         broker_connection_retry_on_startup=True,

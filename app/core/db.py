@@ -48,7 +48,7 @@ _sessionmaker: sessionmaker[Session] | None = None
 # a pool thread, so a pool smaller than the number of requests in flight can deadlock until the
 # pool timeout (seen with 32 concurrent clients and the default 5 + 10).
 POOL_SIZE = 10
-POOL_MAX_OVERFLOW = 54
+POOL_MAX_OVERFLOW = 40
 
 
 def make_engine(url: str) -> Engine:

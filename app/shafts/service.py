@@ -364,12 +364,9 @@ def create_shaft(session: Session, lab_id: int, data: ShaftFields, measurement: 
                  parsed: ParsedCsv | None = None, loc: tuple = ("body",)) -> Shaft:
     """A new shaft, with its first measurement set when given.
 
-    The points are validated against the new shaft's length and mass before anything is
-    written, so a bad measurement leaves no shaft behind.
+    A bad measurement raises after the shaft was flushed; the caller's rollback (one
+    transaction per request) removes both.
     """
-    if measurement is not None:
-        _check_points(data, [p.position_mm for p in measurement.points], [p.ei_nm2 for p in measurement.points],
-                      points_loc=(*loc, "measurement", "points"), parsed=parsed)
     shaft = _new_shaft(session, lab_id, data)
     if measurement is not None:
         add_measurement(session, lab_id, shaft, measurement, parsed=parsed,
@@ -421,10 +418,6 @@ def bulk_import(session: Session, lab_id: int, body: BulkImport, *, max_shafts: 
     if len(body.shafts) > max_shafts:
         raise InputError(("body", "shafts"), f"{len(body.shafts)} shafts; at most {max_shafts} per request "
                          "(max_bulk_shafts)")
-    for i, item in enumerate(body.shafts):
-        for j, m in enumerate(item.measurements):
-            _check_points(item, [p.position_mm for p in m.points], [p.ei_nm2 for p in m.points],
-                          points_loc=("body", "shafts", i, "measurements", j, "points"), parsed=None)
     shafts = []
     for i, item in enumerate(body.shafts):
         shaft = _new_shaft(session, lab_id, item)

@@ -20,6 +20,8 @@ def test_small_study_shows_convergence_scatter_profiles_and_table(page, shot):
     errors = page.locator("#job-form .error-panel")
     assert errors.count() == 0, errors.first.inner_text()
     page.wait_for_selector("#study-status[data-state=succeeded]", timeout=300_000)
+    # Charts redraw as trials land; wait for the drawing of all four.
+    page.wait_for_selector("#study-body[data-trials-drawn='4']")
     page.wait_for_function("document.querySelector('#study-convergence')?.data?.length === 3")
     conv = page.evaluate("document.querySelector('#study-convergence').data.map(t => ({name: t.name, n: t.x.length}))")
     assert sum(t["n"] for t in conv if t["name"] in ("Feasible", "Infeasible")) == 4

@@ -240,9 +240,10 @@ def scenario_success_with_progress(backend: Backend) -> None:
 def scenario_kill9_and_resume(backend: Backend) -> None:
     """kill -9 of the worker mid-job: a new worker finishes it; finished chunks are not re-run."""
     first = backend.start_worker()
-    n_chunks = 6
+    n_chunks = 5
     with api_for_new_lab() as api:
-        job = api.submit("probe", chunks=n_chunks, chunk_ms=700)
+        # 1 s chunks: the kill lands well inside the running one (polled every 50 ms).
+        job = api.submit("probe", chunks=n_chunks, chunk_ms=1000)
         def two_done_one_running() -> bool:
             rows = chunk_rows(job["id"])
             return sum(r["state"] == "done" for r in rows) >= 2 and any(r["state"] == "running" for r in rows)

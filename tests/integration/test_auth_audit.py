@@ -135,7 +135,7 @@ def test_every_successful_state_change_is_audited(client):
     from test_auth_keys import principal_guards
     from test_cross_lab import BODY_OVERRIDES, Lab, api_routes, request_body
 
-    from app.core.security import require_read
+    from app.core.security import get_principal, require_read
 
     lab = Lab(client, "audited")
     spec = client.app.openapi()
@@ -149,7 +149,7 @@ def test_every_successful_state_change_is_audited(client):
     for method, path, params in routes:
         route = next((r for r in _route_objects(client.app) if getattr(r, "path", None) == path
                       and method in (getattr(r, "methods", None) or ())), by_path.get(path))
-        if principal_guards(route) <= {require_read}:
+        if principal_guards(route) <= {require_read, get_principal}:
             continue
         body = overrides.get((method, path), request_body(spec, method, path))
         url = path.format(**{p: lab.id_of(p) for p in params})

@@ -112,9 +112,14 @@ def test_redis_restart_mid_job_finishes_and_api_keeps_answering(redis_backend, p
     try:
         redis_backend.start_worker(private)
         with api_for_new_lab() as api:
-            job = api.submit("probe", chunks=6, chunk_ms=600)
-            wait_for(lambda: api.job(job["id"])["progress_done"] >= 1, 30, "first chunk done")
+            job = api.submit("probe", chunks=4, chunk_ms=1500)
 
+            def second_chunk_running() -> bool:
+                rows = chunk_rows(job["id"])
+                return rows[0]["state"] == "done" and rows[1]["state"] == "running"
+
+            # Stop Redis while a chunk runs (>1 s left), so that chunk checkpoints during the outage.
+            wait_for(second_chunk_running, 30, "the second chunk to start", interval_s=0.05)
             private_redis.stop()
             down_at = time.monotonic()
             during = api.submit("probe", chunks=2, chunk_ms=0)
@@ -130,9 +135,9 @@ def test_redis_restart_mid_job_finishes_and_api_keeps_answering(redis_backend, p
             final = api.wait_final(job["id"], 60, redis_backend)
             assert final["state"] == "succeeded", f"{final}\n{redis_backend.logs()}"
             rows = chunk_rows(job["id"])
-            assert [r["chunk_index"] for r in rows] == list(range(6))
+            assert [r["chunk_index"] for r in rows] == list(range(4))
             assert all(r["state"] == "done" for r in rows)
-            assert final["result"]["chunk_indices"] == list(range(6))
+            assert final["result"]["chunk_indices"] == list(range(4))
             later = api.wait_final(during["id"], 60, redis_backend)
             assert later["state"] == "succeeded" and later["state"] in FINAL
     finally:

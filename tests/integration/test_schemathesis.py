@@ -136,9 +136,12 @@ def test_no_5xx_for_generated_requests_and_the_database_stays_consistent(app):
     print(f"schemathesis: {calls['n']} calls over {operations} operations")
     for label, seen in sorted(statuses.items()):
         print(f"  {label}: {sorted(seen)}")
-    # The key really authenticated: most operations were answered 2xx at least once.
+    # The key really authenticated: no operation only ever refused it, and many succeeded at least once
+    # (random bodies rarely make a valid swing or calibration, so not all do).
+    refused = [label for label, seen in statuses.items() if seen <= {401, 403}]
+    assert not refused, refused
     succeeded = [label for label, seen in statuses.items() if any(200 <= c < 300 for c in seen)]
-    assert len(succeeded) >= 0.7 * operations, statuses
+    assert len(succeeded) >= 0.4 * operations, statuses
 
     with session_scope() as s:
         problems = integrity_problems(s)

@@ -218,7 +218,9 @@ def test_bad_upload_metadata(api_client, lab_key, unchanged):
     text = "\n".join(["position_mm,ei_nm2", *good_csv_rows()])
     for data, loc in [({**META, "length_in": "long"}, ["body", "length_in"]),
                       ({"name": "x", "mass_g": "65"}, ["body", "length_in"]),
-                      ({**META, "mass_g": "-3"}, ["body", "mass_g"])]:
+                      ({**META, "mass_g": "-3"}, ["body", "mass_g"]),
+                      ({**META, "measured_at": "yesterday"}, ["body", "measured_at"]),
+                      ({**META, "external_id": "x" * 121}, ["body", "external_id"])]:
         r = api_client.post(f"{API}/upload", headers=lab_key.headers, data=data,
                             files={"file": ("ok.csv", text, "text/csv")})
         assert r.status_code == 422, r.text

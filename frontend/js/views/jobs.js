@@ -117,9 +117,13 @@ function newJobForm(onStarted) {
   const fieldsHolder = h("div", { class: "form-grid", id: "job-fields" });
   const message = h("div", { "aria-live": "polite" });
   const submit = h("button", { type: "submit", class: "primary", id: "job-start" }, "Start job");
-  const inputs = {};
+  let inputs = {};
+  let drawing = 0;
   async function drawFields() {
+    // The shaft list loads asynchronously: a kind picked meanwhile must win over the older draw.
+    const generation = ++drawing;
     const spec = KIND_FORMS[kindSelect.value];
+    const fresh = {};
     const elements = [];
     for (const field of spec.fields()) {
       let input;
@@ -127,9 +131,11 @@ function newJobForm(onStarted) {
       else if (field.type === "select") {
         input = h("select", { id: `job-${field.name}` }, field.options.map(([v, label]) => h("option", { value: v }, label)));
       } else input = h("input", { id: `job-${field.name}`, placeholder: field.placeholder, value: field.value ?? "" });
-      inputs[field.name] = input;
+      fresh[field.name] = input;
       elements.push(h("label", { class: "field" }, field.label, input));
     }
+    if (generation !== drawing) return;
+    inputs = fresh;
     replaceChildren(fieldsHolder, elements.length ? elements : h("p", { class: "muted" }, "No settings needed."));
   }
   kindSelect.addEventListener("change", drawFields);

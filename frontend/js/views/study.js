@@ -227,6 +227,7 @@ export function render(container, [studyId]) {
     await drawConvergence(designs, objectives[0], directions[0]);
     await drawScatter(designs, pareto, objectives);
     await drawProfiles(profiles);
+    body.dataset.trialsDrawn = String(designs.length);
   }
 
   refresh();
