@@ -2,7 +2,8 @@
 FROM python:3.11-slim
 ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 PIP_NO_CACHE_DIR=1
 WORKDIR /srv/shaftlab
-COPY pyproject.toml alembic.ini ./
+# README.m[d]: the package metadata reads it when present, and the glob lets the build work without it.
+COPY pyproject.toml alembic.ini README.m[d] ./
 COPY app ./app
 COPY worker ./worker
 COPY migrations ./migrations

@@ -27,7 +27,6 @@ from kombu.transport import TRANSPORT_ALIASES
 
 from app.core.settings import Settings, get_settings
 
-
 # kombu's filesystem transport with atomic message files (see worker/fs_transport.py).
 TRANSPORT_ALIASES.setdefault("shaftlabfs", "worker.fs_transport:Transport")
 

@@ -14,10 +14,10 @@ import hashlib
 import io
 import json
 from collections.abc import Sequence
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
 from typing import Any
 
-from sqlalchemy import bindparam, func, or_, select
+from sqlalchemy import bindparam, delete, func, or_, select
 from sqlalchemy.dialects.postgresql import insert as pg_insert
 from sqlalchemy.dialects.sqlite import insert as sqlite_insert
 from sqlalchemy.orm import Session
@@ -508,9 +508,19 @@ def request_fingerprint(method: str, path: str, payload: Any) -> str:
     return hashlib.sha256(doc.encode()).hexdigest()
 
 
+IDEMPOTENCY_KEY_TTL = timedelta(hours=24)
+
+
+def _as_utc(value: datetime) -> datetime:
+    # SQLite returns naive datetimes for timezone-aware columns; they are stored in UTC.
+    return value if value.tzinfo is not None else value.replace(tzinfo=UTC)
+
+
 def claim_idempotency_key(session: Session, lab_id: int, key: str,
                           fingerprint: str) -> IdempotencyKey | tuple[int, Any]:
     """Claim ``key`` for this request, or return the stored ``(status, body)`` of its first use.
+
+    A key is remembered for :data:`IDEMPOTENCY_KEY_TTL` (24 h); after that it counts as new.
 
     Returns
     -------
@@ -526,6 +536,10 @@ def claim_idempotency_key(session: Session, lab_id: int, key: str,
     if not 1 <= len(key) <= 255:
         raise InputError(("header", "Idempotency-Key"), "must be 1 to 255 characters")
     stored = _stored_key(session, lab_id, key)
+    if stored is not None and _as_utc(stored.created_at) < datetime.now(UTC) - IDEMPOTENCY_KEY_TTL:
+        # Retries come within minutes; a day-old key is a new request, and the table stays bounded.
+        session.execute(delete(IdempotencyKey).where(IdempotencyKey.id == stored.id))
+        stored = None
     if stored is None:
         # A concurrent first use holds this unique key until it commits; then we read it back.
         new_id = insert_unless_exists(

@@ -298,3 +298,21 @@ def test_openapi_documents_the_routes(api_client):
 @pytest.mark.parametrize("sort", ["name", "-mass_g", "created_at"])
 def test_sort_keys_are_accepted(api_client, lab_key, sort):
     assert api_client.get(API, params={"sort": sort}, headers=lab_key.headers).status_code == 200
+
+
+def test_idempotency_keys_expire_after_a_day(api_client, lab_key):
+    from datetime import UTC, datetime, timedelta
+
+    from sqlalchemy import update
+
+    from app.core.db import session_scope
+    from app.shafts.models import IdempotencyKey
+
+    h = {**lab_key.headers, "Idempotency-Key": "old"}
+    assert api_client.post(API, json=shaft_body(), headers=h).status_code == 201
+    assert api_client.post(API, json=shaft_body(name="other"), headers=h).status_code == 422
+    with session_scope() as s:
+        s.execute(update(IdempotencyKey).where(IdempotencyKey.lab_id == lab_key.lab_id)
+                  .values(created_at=datetime.now(UTC) - timedelta(hours=25)))
+    r = api_client.post(API, json=shaft_body(name="other"), headers=h)
+    assert r.status_code == 201 and r.json()["name"] == "other"
