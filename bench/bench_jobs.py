@@ -59,6 +59,8 @@ def main() -> int:
     else:
         url = f"sqlite:///{data_dir / 'bench.db'}"
     os.environ["DATABASE_URL"] = url
+    # The per-key submission budget (60/min by default) would turn a long bench into 429s.
+    os.environ["JOB_RATE_PER_MINUTE"] = str(max(60, 2 * args.jobs))
     from app.core.migrate import upgrade
 
     upgrade(url, "head")

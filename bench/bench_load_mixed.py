@@ -35,6 +35,7 @@ import asyncio
 import os
 import random
 import secrets
+import shutil
 import signal
 import socket
 import subprocess
@@ -306,8 +307,8 @@ def main() -> int:
         env["DATABASE_URL"] = f"sqlite:///{tmp / 'shaftlab.db'}"
     database_url = env["DATABASE_URL"]
 
+    failed = True  # until the run gets through its checks
     proc = start_server(env, port, tmp / "server.log")
-    failed = False
     try:
         wait_healthy(base_url, proc)
         keys, seeds = setup_lab(base_url, admin_key, args.clients)
@@ -348,6 +349,10 @@ def main() -> int:
               f"{len(problems)} database problems)")
     finally:
         stop_server(proc)
+        if failed:
+            print(f"server log and data kept in {tmp}")
+        else:
+            shutil.rmtree(tmp, ignore_errors=True)
         if pg_db is not None:
             with admin_engine.connect() as conn:
                 conn.execute(text(f'DROP DATABASE IF EXISTS "{pg_db}" WITH (FORCE)'))

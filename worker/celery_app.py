@@ -11,8 +11,9 @@ Reliability settings, and why:
 - soft / hard time limits per task, and one task is one chunk.
 - no result backend: the ``jobs`` table is the truth; an unknown Celery task id reads as PENDING.
 
-The filesystem transport (``filesystem://``, the embedded default) moves a message file out of the
-queue folder when it is *fetched*, not when it is acknowledged, so ``acks_late`` buys nothing there:
+The embedded default (``filesystem://``, run by :mod:`worker.fs_transport`: kombu's filesystem
+transport with atomic message files) moves a message file out of the queue folder when it is
+*fetched*, not when it is acknowledged, so ``acks_late`` buys nothing there:
 a worker killed with ``kill -9`` loses the message it held. The database reaper compensates: it
 re-publishes a job whose heartbeat stopped, or that is unclaimed while the queue is empty. A
 graceful shutdown puts unacknowledged messages back (kombu's virtual channel restores them).

@@ -107,8 +107,9 @@ def publish(job_ids: list[int]) -> list[int]:
     settings = get_settings()
     sent: list[int] = []
     try:
-        # One connection attempt, no retry loop: a request must not wait for a broker that is down.
-        with celery_app.connection_for_write() as conn:
+        # A pooled connection (no connect per publish); one connection attempt, no retry loop: a
+        # request must not wait for a broker that is down.
+        with celery_app.pool.acquire(block=True, timeout=PUBLISH_CONNECT_TIMEOUT_S) as conn:
             conn.ensure_connection(max_retries=1, interval_start=0, timeout=PUBLISH_CONNECT_TIMEOUT_S)
             with conn.Producer() as producer:
                 for job_id in job_ids:
@@ -159,7 +160,8 @@ def list_jobs(session: Session, lab_id: int, *, state: str | None = None, kind: 
 def request_cancel(session: Session, lab_id: int, job_id: int) -> Job:
     """Cancel a job: at once if no worker holds it, else flag it for its worker (stops < 1 s).
 
-    A job already in a final state is returned unchanged.
+    Commits ``session`` (the flag must be visible to the worker at once). A job already in a
+    final state is returned unchanged.
     """
     job = get_job(session, lab_id, job_id)
     if job.state in FINAL_STATES:

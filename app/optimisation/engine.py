@@ -29,8 +29,8 @@ import logging
 import math
 import os
 import sqlite3
+import time
 import warnings
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -53,6 +53,8 @@ OPTUNA_SCHEMA = "optuna"
 MAX_RETRIES_PER_TRIAL = 3
 # Consecutive failed evaluations (simulator errors) before a chunk gives up.
 MAX_CONSECUTIVE_FAILURES = 10
+# The job message (trials done, best so far) is refreshed at most this often.
+PROGRESS_EVERY_S = 2.0
 
 optuna.logging.set_verbosity(optuna.logging.WARNING)
 warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
@@ -147,8 +149,8 @@ def problem_from_spec(spec: StudyIn, swings: tuple | None = None,
                                                                   band.tip_mass_g))
 
 
-def _constraints_of(trial: optuna.trial.FrozenTrial) -> list[float]:
-    return list(trial.user_attrs.get("constraints", []))
+def _evaluation_of(trial: optuna.trial.FrozenTrial) -> dict[str, Any]:
+    return trial.user_attrs.get("evaluation", {})
 
 
 
@@ -195,21 +197,21 @@ def _insert_ignore(session: Session, values: dict[str, Any]) -> None:
 def row_values(study: OptimisationStudy, problem: dz.DesignProblem, trial: optuna.trial.FrozenTrial) -> dict[str, Any]:
     """The ``optimisation_designs`` row of a finished trial (the design is rebuilt from its params)."""
     design = problem.parameterisation.build(trial.params)
-    cons = _constraints_of(trial)
+    ev = _evaluation_of(trial)
+    cons = list(ev["constraints"])
     names = problem.constraint_names()
     values = [float(v) for v in trial.values]
-    return {"study_id": study.id, "lab_id": study.lab_id, "job_id": trial.user_attrs.get("job_id"),
-            "lane": int(trial.user_attrs.get("lane", 0)), "chunk_index": int(trial.user_attrs.get("chunk_index", 0)),
-            "trial_number": trial.number, "variables": {k: float(v) for k, v in trial.params.items()},
-            "design": design.to_dict(), "responses": trial.user_attrs.get("responses", {}),
-            "per_swing": trial.user_attrs.get("per_swing", []),
+    return {"study_id": study.id, "lab_id": study.lab_id, "job_id": ev["job_id"], "lane": int(ev["lane"]),
+            "chunk_index": int(ev["chunk_index"]), "trial_number": trial.number,
+            "variables": {k: float(v) for k, v in trial.params.items()},
+            "design": design.to_dict(), "responses": ev["responses"], "per_swing": ev["per_swing"],
             "constraints": dict(zip(names, cons, strict=True)), "objective_values": values,
             "objective_0": values[0], "feasible": all(c <= 0.0 for c in cons), "created_at": trial.datetime_complete}
 
 
 def store_trial(study_row: OptimisationStudy, problem: dz.DesignProblem, trial: optuna.trial.FrozenTrial) -> None:
     """Insert a finished trial's row in its own transaction (a no-op if it is already there)."""
-    if trial.state != optuna.trial.TrialState.COMPLETE or "job_id" not in trial.user_attrs:
+    if trial.state != optuna.trial.TrialState.COMPLETE or "evaluation" not in trial.user_attrs:
         return
     with session_scope() as s:
         _insert_ignore(s, row_values(study_row, problem, trial))
@@ -317,10 +319,11 @@ class _ChunkRun:
         # Which worker process group evaluates the design (operators, and the kill test).
         trial.set_user_attr("worker", f"{os.uname().nodename}:{os.getpgrp()}:{os.getpid()}")
         ev = dz.evaluate_design(values, self.problem)
-        for key, value in (("job_id", self.job_id), ("lane", self.lane), ("chunk_index", self.chunk_index),
-                           ("constraints", ev.constraint_values), ("responses", dz._clean(ev.responses)),
-                           ("per_swing", [dz._clean(r) for r in ev.per_swing])):
-            trial.set_user_attr(key, value)
+        # One attribute, one round trip: everything the design's row needs beyond the params.
+        trial.set_user_attr("evaluation", {"job_id": self.job_id, "lane": self.lane, "chunk_index": self.chunk_index,
+                                           "constraints": ev.constraint_values,
+                                           "responses": dz._clean(ev.responses),
+                                           "per_swing": [dz._clean(r) for r in ev.per_swing]})
         # Optuna >= 5 reads constraints set on the trial (constraints_func is deprecated).
         for k, (name, value) in enumerate(zip(ev.constraint_names, ev.constraint_values, strict=True)):
             trial.set_constraint(f"{k}:{name}", value)
@@ -352,18 +355,26 @@ def run_lane_chunk(ctx, params: OptimisationParams, chunk_spec: dict[str, Any],
     target = int(chunk_spec["n_trials"])
     first = spec.objectives[0]
     failures = 0
-    store: Callable = lambda _study, trial: store_trial(study_row, problem, trial)  # noqa: E731
+    last: list[optuna.trial.FrozenTrial] = []
+
+    def store(_study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
+        last[:] = [trial]
+        store_trial(study_row, problem, trial)
+
+    reported_at = 0.0
     while count_chunk_rows(study_row.id, params.lane, ctx.chunk_index) < target:
         ctx.check_cancelled()
-        before = len(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.FAIL,)))
+        last.clear()
         study.optimize(run.objective, n_trials=1, callbacks=[store], catch=(Exception,), gc_after_trial=False)
-        failed_now = len(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.FAIL,))) > before
+        failed_now = bool(last) and last[0].state == optuna.trial.TrialState.FAIL
         failures = failures + 1 if failed_now else 0
         if failures >= MAX_CONSECUTIVE_FAILURES:
-            last = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.FAIL,))[-1]
             raise RuntimeError(f"{failures} evaluations in a row failed; last: "
-                               f"{last.system_attrs.get('fail_reason', 'unknown error')}")
-        ctx.report(progress_message(study_row.id, study_row.n_trials, first.name, dz.OBJECTIVES[first.name]))
+                               f"{last[0].system_attrs.get('fail_reason', 'unknown error')}")
+        if time.monotonic() - reported_at >= PROGRESS_EVERY_S:
+            ctx.report(progress_message(study_row.id, study_row.n_trials, first.name, dz.OBJECTIVES[first.name]))
+            reported_at = time.monotonic()
+    ctx.report(progress_message(study_row.id, study_row.n_trials, first.name, dz.OBJECTIVES[first.name]))
     with session_scope() as s:
         numbers = list(s.scalars(select(OptimisationDesign.trial_number)
                                  .where(OptimisationDesign.study_id == study_row.id,

@@ -131,6 +131,15 @@ def test_serve_runs_the_embedded_worker_and_stops_it(tmp_path):
         worker_pids = final["result"]["worker_pids"]
         assert serve.pid not in worker_pids
         assert (data_dir / "queue" / "messages").is_dir()
+
+        # The embedded worker dies (its whole process group): serve's supervisor starts a new one.
+        os.killpg(os.getpgid(worker_pids[0]), signal.SIGKILL)
+        again = httpx.post(f"{base}/api/v1/jobs", json={"kind": "probe", "params": {"chunks": 1}},
+                           headers=headers, timeout=10).json()
+        final = wait_for(lambda: (j := httpx.get(f"{base}/api/v1/jobs/{again['id']}", headers=headers,
+                                                 timeout=5).json())["state"] in ("succeeded", "failed") and j,
+                         60, "a restarted embedded worker to run the job")
+        assert final["state"] == "succeeded" and final["result"]["worker_pids"] != worker_pids
     finally:
         serve.send_signal(signal.SIGINT)
         try:
