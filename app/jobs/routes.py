@@ -11,6 +11,7 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 from pydantic import ValidationError
 
+from app.audit import service as audit
 from app.core.db import SessionDep, session_scope
 from app.core.security import JobsPrincipal, ReadPrincipal
 from app.jobs import service
@@ -49,6 +50,7 @@ def submit_job(body: JobIn, session: SessionDep, principal: JobsPrincipal) -> di
         raise _params_422(exc) from None
     except JobParamsError as exc:
         raise _param_error_422(exc) from None
+    audit.record(session, principal, "job.submit", "job", job.id, {"kind": body.kind})
     session.commit()
     return service.job_to_dict(service.get_job(session, principal.lab_id, job.id))
 
@@ -83,7 +85,13 @@ def get_job(job_id: int, session: SessionDep, principal: ReadPrincipal) -> dict:
 def cancel_job(job_id: int, session: SessionDep, principal: JobsPrincipal) -> dict:
     """Ask a job to stop: a queued job is cancelled at once, a running one within a second."""
     try:
-        return service.job_to_dict(service.request_cancel(session, principal.lab_id, job_id))
+        service.get_job(session, principal.lab_id, job_id)
+        # Recorded first so that request_cancel's own commit carries it: the flag and its audit
+        # event land together or not at all.
+        audit.record(session, principal, "job.cancel", "job", job_id)
+        job = service.request_cancel(session, principal.lab_id, job_id)
+        session.commit()
+        return service.job_to_dict(job)
     except service.JobNotFound:
         raise _not_found(job_id) from None
 

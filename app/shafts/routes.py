@@ -15,6 +15,7 @@ from fastapi.responses import JSONResponse
 from pydantic import ValidationError
 from sqlalchemy.orm import Session
 
+from app.audit import service as audit
 from app.core.db import SessionDep
 from app.core.security import Principal, ReadPrincipal, WritePrincipal
 from app.core.settings import get_settings
@@ -148,6 +149,8 @@ def create_shaft(body: ShaftCreate, request: Request, session: SessionDep, princ
                  idempotency_key: IdempotencyKeyHeader = None) -> JSONResponse:
     def run() -> tuple[int, Any]:
         shaft = service.create_shaft(session, principal.lab_id, body, body.measurement)
+        audit.record(session, principal, "shaft.create", "shaft", shaft.id,
+                     {"name": shaft.name, "with_measurement": body.measurement is not None})
         return 201, _json(service.shaft_out(session, shaft))
 
     fingerprint = service.request_fingerprint("POST", request.url.path, body.model_dump(mode="json"))
@@ -192,6 +195,8 @@ def upload_shaft(
 
     def run() -> tuple[int, Any]:
         shaft = service.create_shaft(session, principal.lab_id, meta, measurement, parsed=parsed)
+        audit.record(session, principal, "shaft.create", "shaft", shaft.id,
+                     {"name": shaft.name, "file": file.filename, "rows": len(measurement.points)})
         return 201, _json(service.shaft_out(session, shaft))
 
     fingerprint = service.request_fingerprint(
@@ -206,6 +211,8 @@ def bulk_import(body: BulkImport, request: Request, session: SessionDep, princip
     def run() -> tuple[int, Any]:
         shafts = service.bulk_import(session, principal.lab_id, body, max_shafts=get_settings().max_bulk_shafts)
         items = service.shafts_out(session, shafts)
+        audit.record(session, principal, "shaft.bulk_import", "shaft", None,
+                     {"created": len(items), "ids": [s.id for s in shafts][:200]})
         return 201, _json(BulkResult(created=len(items), items=items))
 
     fingerprint = service.request_fingerprint("POST", request.url.path, body.model_dump(mode="json"))
@@ -224,6 +231,8 @@ def get_shaft(shaft_id: ShaftId, session: SessionDep, principal: ReadPrincipal) 
 def update_shaft(shaft_id: ShaftId, body: ShaftUpdate, session: SessionDep, principal: WritePrincipal) -> ShaftOut:
     shaft = service.update_shaft(session, principal.lab_id, shaft_id, body)
     out = service.shaft_out(session, shaft)
+    audit.record(session, principal, "shaft.update", "shaft", shaft_id,
+                 {"fields": sorted(body.model_dump(exclude_unset=True))})
     session.commit()
     return out
 
@@ -231,6 +240,7 @@ def update_shaft(shaft_id: ShaftId, body: ShaftUpdate, session: SessionDep, prin
 @router.delete("/{shaft_id}", status_code=204, summary="Delete a shaft with its measurements and analyses")
 def delete_shaft(shaft_id: ShaftId, session: SessionDep, principal: WritePrincipal) -> Response:
     service.delete_shaft(session, principal.lab_id, shaft_id)
+    audit.record(session, principal, "shaft.delete", "shaft", shaft_id)
     session.commit()
     return Response(status_code=204)
 
@@ -312,6 +322,9 @@ async def add_measurement(shaft_id: ShaftId, request: Request, session: SessionD
 
         def run() -> tuple[int, Any]:
             m, created = service.add_measurement(session, principal.lab_id, shaft, measurement, parsed=parsed)
+            if created:
+                audit.record(session, principal, "measurement.create", "measurement_set", m.id,
+                             {"shaft_id": shaft.id, "points": len(measurement.points)})
             return (201 if created else 200), _json(service.measurement_out(m))
 
         fingerprint = service.request_fingerprint("POST", request.url.path, measurement.model_dump(mode="json"))
