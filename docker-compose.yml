@@ -1,12 +1,11 @@
 # ShaftLab on PostgreSQL and Redis: api, worker, postgres, redis, each with a health check.
 # Secrets come from the environment (or an .env file beside this one), never from this file:
-#   POSTGRES_PASSWORD=...  SECRET_KEY=...  SHAFTLAB_ADMIN_PASSWORD=...  docker compose up -d
+#   POSTGRES_PASSWORD=...  SHAFTLAB_ADMIN_PASSWORD=...  docker compose up -d
 # The API runs the migrations at start; the worker waits for it to be healthy.
 
 x-shaftlab-env: &shaftlab-env
   DATABASE_URL: postgresql+psycopg://shaftlab:${POSTGRES_PASSWORD:?set POSTGRES_PASSWORD}@postgres:5432/shaftlab
   BROKER_URL: redis://redis:6379/0
-  SECRET_KEY: ${SECRET_KEY:?set SECRET_KEY}
   COOKIE_SECURE: ${COOKIE_SECURE:-false}
   DATA_DIR: /data
   EMBEDDED_WORKER: "false"

@@ -30,7 +30,6 @@ class Settings(BaseSettings):
     )
     host: str = "127.0.0.1"
     port: int = 8000
-    secret_key: str | None = Field(default=None, description="Signs session cookies; generated into data_dir if unset")
     cookie_secure: bool = Field(default=False, description="Set the Secure flag on cookies (behind HTTPS)")
     session_ttl_hours: int = 12
 
