@@ -6,6 +6,8 @@ thesis study (18 variables, Table 9 constraints, one 120 mph swing at a 1 ms ste
 
 For each worker count the same study size runs with one lane per worker; the rate counts trials
 between the first and the last stored design (the once-per-study robot tuning is reported apart).
+The CPU time the worker processes actually got (from /proc) is printed beside it: on a shared
+machine, "cores used" tells a scheduler limit from a limit of the engine.
 The two runs are side by side in one invocation, so the ratio stays meaningful under load; the
 machine load is printed with the figures.
 
@@ -79,7 +81,25 @@ def stop_workers(procs: list[subprocess.Popen]) -> None:
                 pass
 
 
-def run_study(lab_id: int, n_trials: int, lanes: int) -> dict:
+def group_cpu_s(pgids: list[int]) -> float:
+    """CPU seconds (user + system) used so far by every live process in the given process groups."""
+    tick = os.sysconf("SC_CLK_TCK")
+    total = 0
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as fh:
+                fields = fh.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        # After the command name: state, ppid, pgrp, ..., utime (12th), stime (13th).
+        if int(fields[2]) in pgids:
+            total += int(fields[11]) + int(fields[12])
+    return total / tick
+
+
+def run_study(lab_id: int, n_trials: int, lanes: int, pgids: list[int]) -> dict:
     from sqlalchemy import func, select
 
     from app.core.db import session_scope
@@ -90,6 +110,7 @@ def run_study(lab_id: int, n_trials: int, lanes: int) -> dict:
     body = {"name": f"bench {lanes} worker(s)", "n_trials": n_trials, "lanes": lanes, "trials_per_chunk": 10,
             "swings": [{"head_speed_mph": 120.0, "time_step_ms": 1.0}]}
     t0 = time.monotonic()
+    cpu0 = group_cpu_s(pgids)
     with session_scope() as s:
         study = service.create_study(s, lab_id, body)
         study_id, job_ids = study.id, list(study.job_ids)
@@ -100,6 +121,7 @@ def run_study(lab_id: int, n_trials: int, lanes: int) -> dict:
         if states <= {"succeeded", "failed", "cancelled"}:
             break
     wall_s = time.monotonic() - t0
+    worker_cpu_s = group_cpu_s(pgids) - cpu0
     with session_scope() as s:
         first, last, count = s.execute(select(func.min(OptimisationDesign.created_at),
                                               func.max(OptimisationDesign.created_at), func.count())
@@ -108,7 +130,8 @@ def run_study(lab_id: int, n_trials: int, lanes: int) -> dict:
     # n-1 intervals between n completions; scale to n trials.
     rate = (count - 1) / span_s * 60.0 if span_s > 0 else float("nan")
     return {"workers": lanes, "trials": count, "states": sorted(states), "wall_s": wall_s,
-            "trial_span_s": span_s, "evaluations_per_min": rate, "setup_s": wall_s - span_s}
+            "trial_span_s": span_s, "evaluations_per_min": rate, "setup_s": wall_s - span_s,
+            "worker_cores_used": worker_cpu_s / wall_s, "trials_per_worker_cpu_min": count / worker_cpu_s * 60.0}
 
 
 def main() -> int:
@@ -135,7 +158,7 @@ def main() -> int:
             procs = start_workers(n, env, Path(env["DATA_DIR"]))
             time.sleep(3.0)
             try:
-                results.append(run_study(lab_id, args.trials, n))
+                results.append(run_study(lab_id, args.trials, n, [p.pid for p in procs]))
             finally:
                 stop_workers(procs)
     finally:
@@ -149,10 +172,13 @@ def main() -> int:
             client.delete(*keys)
     load1, load5, _ = os.getloadavg()
     print(f"machine: {os.cpu_count()} cores, load average {load1:.2f} (1 min) {load5:.2f} (5 min)")
-    print(f"{'workers':>7} {'trials':>6} {'eval/min':>9} {'trial span s':>12} {'setup s':>8} {'wall s':>7}")
+    print(f"{'workers':>7} {'trials':>6} {'eval/min':>9} {'trial span s':>12} {'setup s':>8} {'wall s':>7} "
+          f"{'cores used':>10} {'eval/worker-CPU-min':>19}")
     for r in results:
         print(f"{r['workers']:>7} {r['trials']:>6} {r['evaluations_per_min']:>9.1f} {r['trial_span_s']:>12.1f} "
-              f"{r['setup_s']:>8.1f} {r['wall_s']:>7.1f}  {r['states']}")
+              f"{r['setup_s']:>8.1f} {r['wall_s']:>7.1f} {r['worker_cores_used']:>10.2f} "
+              f"{r['trials_per_worker_cpu_min']:>19.1f}  {r['states']}")
+    print("cores used = worker CPU seconds / wall seconds: 2 workers on 2 free cores would use about 2.")
     by = {r["workers"]: r["evaluations_per_min"] for r in results}
     if 1 in by and 2 in by:
         print(f"scaling ratio (2 workers / 1 worker): {by[2] / by[1]:.2f}")

@@ -171,3 +171,42 @@ def test_kill9_of_one_worker_halfway_still_ends_with_exactly_n_trials(backend):
                                        .where(OptimisationDesign.study_id == study["id"])
                                        .group_by(OptimisationDesign.lane, OptimisationDesign.chunk_index)))
         assert sorted(n for *_k, n in per_chunk) == [5] * 8, per_chunk
+
+
+def test_full_restart_resumes_and_still_ends_with_exactly_n_trials(backend):
+    """Both workers die at once (a machine loss); new workers finish the study from the database."""
+    first = [backend.start_worker(), backend.start_worker()]
+    with api_for_new_lab() as api:
+        study = _submit(api, {**STUDY, "seed": 13})
+        wait_for(lambda: len(_stored_numbers(study["id"])) >= 12 or _study(api, study["id"])["state"] in FINAL,
+                 600, "a third of the trials", interval_s=0.05)
+        for proc in first:
+            backend.kill9(proc)
+        at_kill = _stored_numbers(study["id"])
+        assert _study(api, study["id"])["state"] not in FINAL and len(at_kill) < N_TRIALS
+        backend.start_worker()
+        backend.start_worker()
+        final = _wait_final(api, study["id"], backend)
+        assert final["state"] == "succeeded", backend.logs()
+        total = api.client.get(f"/api/v1/optimisation/{study['id']}/designs", headers=api.headers).json()["total"]
+        _check_exact(study["id"], total)
+        assert set(at_kill) <= set(_stored_numbers(study["id"])), "trials finished before the restart are kept"
+        assert all(api.job(j)["attempts"] == 2 for j in study["job_ids"]), "both lanes were re-queued"
+
+
+def test_cancel_a_running_study_stops_its_lanes_and_keeps_finished_trials(backend):
+    backend.start_worker()
+    with api_for_new_lab() as api:
+        study = _submit(api, {**STUDY, "n_trials": 1000, "lanes": 1, "trials_per_chunk": 500})
+        wait_for(lambda: len(_stored_numbers(study["id"])) >= 3, 300, "three trials", interval_s=0.1)
+        r = api.client.post(f"/api/v1/optimisation/{study['id']}/cancel", headers=api.headers)
+        assert r.status_code == 202
+        final = wait_for(lambda: (s := _study(api, study["id"]))["state"] == "cancelled" and s, 5.0,
+                         "the cancel to take effect", interval_s=0.1)
+        kept = _stored_numbers(study["id"])
+        assert len(kept) >= 3 and final["trials_done"] == len(kept)
+        import time
+
+        time.sleep(2.0)
+        assert _stored_numbers(study["id"]) == kept, "no trial is stored after the cancel"
+        assert api.job(study["job_ids"][0])["state"] == "cancelled"

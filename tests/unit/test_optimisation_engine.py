@@ -188,7 +188,7 @@ def test_a_dead_workers_trial_is_failed_and_retried(embedded):
     for v in ThesisTubeParameterisation().variables():
         orphan.suggest_float(v.name, v.low, v.high)
     engine.get_storage().record_heartbeat(orphan._trial_id)
-    time.sleep(3.5)  # grace period: 3 heartbeats of 1 s
+    time.sleep(4.5)  # grace period (3 heartbeats of 1 s) + SQLite CURRENT_TIMESTAMP whole-second resolution
     _run(embedded, study_id, job_ids[0], 0, 0, 3)
     trials = _optuna_study(study_id).trials
     assert trials[0].state == optuna.trial.TrialState.FAIL
