@@ -8,12 +8,13 @@ real swing and real worker processes are in tests/integration/test_optimisation_
 
 from __future__ import annotations
 
-import time
+from datetime import datetime
 
 import numpy as np
 import optuna
 import pytest
-from sqlalchemy import delete, func, select
+from optuna.storages._rdb.models import TrialHeartbeatModel
+from sqlalchemy import delete, func, select, update
 
 from app.optimisation.schemas import OptimisationParams, StudyIn
 
@@ -187,8 +188,14 @@ def test_a_dead_workers_trial_is_failed_and_retried(embedded):
 
     for v in ThesisTubeParameterisation().variables():
         orphan.suggest_float(v.name, v.low, v.high)
-    engine.get_storage().record_heartbeat(orphan._trial_id)
-    time.sleep(4.5)  # grace period (3 heartbeats of 1 s) + SQLite CURRENT_TIMESTAMP whole-second resolution
+    storage = engine.get_storage()
+    storage.record_heartbeat(orphan._trial_id)
+    # Its worker died long ago: backdate the last beat rather than sleep past the grace period,
+    # so the test does not depend on the machine's load.
+    heartbeats = TrialHeartbeatModel.__table__
+    with storage.engine.begin() as conn:
+        conn.execute(update(heartbeats).where(heartbeats.c.trial_id == orphan._trial_id)
+                     .values(heartbeat=datetime(2000, 1, 1)))
     _run(embedded, study_id, job_ids[0], 0, 0, 3)
     trials = _optuna_study(study_id).trials
     assert trials[0].state == optuna.trial.TrialState.FAIL
