@@ -65,8 +65,9 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from app.physics.flight import DEFAULT_COEFFICIENT_SET, FlightInputError, simulate_flight
-    from app.physics.impact import Delivery, ImpactInputError, simulate_impact
+    from app.physics.errors import PhysicsInputError
+    from app.physics.flight import DEFAULT_COEFFICIENT_SET, simulate_flight
+    from app.physics.impact import Delivery, simulate_impact
 
     try:
         head = head_from_args(args)
@@ -77,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
         result = simulate_impact(delivery, head)
         flight = simulate_flight(result.launch(), air_from_args(args),
                                  coefficient_set=args.coefficient_set or DEFAULT_COEFFICIENT_SET)
-    except (ImpactInputError, FlightInputError) as exc:
+    except PhysicsInputError as exc:
         return fail(f"{OPTION_OF_FIELD.get(exc.field, exc.field)}: {exc.reason}")
     d = result.to_dict()
     d["smash_factor"] = result.ball_speed_mph / args.club_speed_mph

@@ -36,6 +36,7 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 
 from app.physics import units
+from app.physics.errors import PhysicsInputError
 from app.physics.profile import EIProfile
 
 # Thesis 3.3.5: the 44 in shaft, of which the tip 3.8 in and the butt 12 in stay at baseline.
@@ -61,13 +62,8 @@ TABLE8_RADIUS_X_RANGES_IN = {2: ((8.0, 20.0),), 3: ((6.0, 12.0), (16.0, 22.0)),
 TABLE8_WALL_X_RANGES_IN = {2: ((10.0, 18.0),), 3: ((6.0, 12.0), (16.0, 22.0))}
 
 
-class DesignError(ValueError):
+class DesignError(PhysicsInputError):
     """A design or problem definition that cannot be used; ``field`` names it, ``reason`` says why."""
-
-    def __init__(self, field: str, reason: str):
-        super().__init__(f"{field}: {reason}")
-        self.field = field
-        self.reason = reason
 
 
 def _require(ok: bool, field_name: str, reason: str) -> None:

@@ -24,6 +24,7 @@ from functools import lru_cache
 from pathlib import Path
 
 from app.physics import units
+from app.physics.errors import PhysicsInputError
 
 GRAVITY_M_S2 = 9.80665
 BALL_MASS_KG = 0.04593  # Rules of Golf maximum (physics-notes 5)
@@ -36,13 +37,8 @@ _DATA_DIR = Path(__file__).with_name("data")
 DEFAULT_COEFFICIENT_SET = "shaftlab_tour_fit"  # tuned to the PGA rows; see its "adjustment"
 
 
-class FlightInputError(ValueError):
+class FlightInputError(PhysicsInputError):
     """Bad flight input; ``field`` names the offending input and ``reason`` says why."""
-
-    def __init__(self, field: str, reason: str):
-        super().__init__(f"{field}: {reason}")
-        self.field = field
-        self.reason = reason
 
 
 def _require(ok: bool, field_name: str, reason: str) -> None:

@@ -31,18 +31,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from app.physics import units
+from app.physics.errors import PhysicsInputError
 from app.physics.flight import Ball, Launch
 
 COR_LIMIT = 0.830  # Rules of Golf spring-like-effect limit (physics-notes 5)
 
 
-class ImpactInputError(ValueError):
+class ImpactInputError(PhysicsInputError):
     """Bad impact input; ``field`` names the offending input and ``reason`` says why."""
-
-    def __init__(self, field: str, reason: str):
-        super().__init__(f"{field}: {reason}")
-        self.field = field
-        self.reason = reason
 
 
 def _req(ok: bool, name: str, reason: str) -> None:

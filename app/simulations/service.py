@@ -10,6 +10,7 @@ from dataclasses import replace
 
 from sqlalchemy.orm import Session
 
+from app.physics.errors import PhysicsInputError
 from app.physics.flight import (
     DEFAULT_COEFFICIENT_SET,
     AirConditions,
@@ -17,9 +18,9 @@ from app.physics.flight import (
     Launch,
     simulate_flight,
 )
-from app.physics.impact import MEASURED_DRIVER, SEVEN_IRON, Delivery, ImpactInputError, simulate_impact
+from app.physics.impact import MEASURED_DRIVER, SEVEN_IRON, Delivery, simulate_impact
 from app.physics.profile import ProfileError
-from app.physics.swing.robot import RobotSwing, SwingInputError
+from app.physics.swing.robot import RobotSwing
 from app.physics.swing.shot import ShotOptions, simulate_shot, tune_swing
 from app.physics.units import g_to_kg
 from app.shafts.errors import InputError
@@ -72,7 +73,7 @@ def impact(body: ImpactIn) -> dict:
                                        body.path_deg + body.face_to_path_deg, body.impact_height_mm,
                                        body.impact_toe_mm), head)
         fl = simulate_flight(res.launch(), _air(body.air), coefficient_set=body.coefficient_set or DEFAULT_COEFFICIENT_SET)
-    except (ImpactInputError, FlightInputError) as exc:
+    except PhysicsInputError as exc:
         raise InputError(_loc(exc.field), exc.reason) from None
     d = res.to_dict()
     f = fl.to_dict()
@@ -116,7 +117,7 @@ def swing(session: Session, lab_id: int, body: SwingIn) -> dict:
                               impact_toe_mm=body.impact_toe_mm, record_history=body.include_history)
         tuned = tune_swing(profile, robot, head, head_speed_mph=body.head_speed_mph, options=options)
         shot = simulate_shot(profile, tuned, head, air=_air(body.air), options=options)
-    except (SwingInputError, ImpactInputError, FlightInputError) as exc:
+    except PhysicsInputError as exc:
         raise InputError(_loc(exc.field), exc.reason) from None
     d = shot.to_dict(include_history=body.include_history, include_trajectory=False)
     d["swing"] = tuned.to_dict()

@@ -31,19 +31,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from app.physics import units
+from app.physics.errors import PhysicsInputError
 from app.physics.swing import kernel
 from app.physics.swing.club import ClubModel
 
 GRAVITY_M_S2 = 9.80665
 
 
-class SwingInputError(ValueError):
+class SwingInputError(PhysicsInputError):
     """Bad swing input; ``field`` names the offending input and ``reason`` says why."""
-
-    def __init__(self, field: str, reason: str):
-        super().__init__(f"{field}: {reason}")
-        self.field = field
-        self.reason = reason
 
 
 def _req(ok: bool, name: str, reason: str) -> None:
