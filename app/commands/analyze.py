@@ -73,6 +73,51 @@ def read_profile_csv(path: str) -> tuple[list[float], list[float], list[int]]:
     return positions, eis, rows
 
 
+class ProfileArgsError(ValueError):
+    """A profile CSV or profile option that cannot be used; ``str(exc)`` is the CLI's one error line."""
+
+
+_PROFILE_OPTION_OF_FIELD = {"mass_kg": "--mass-g", "length_mm": "--length-in",
+                            "balance_point_mm": "--balance-point-in", "mapping": "--mapping"}
+
+
+def profile_from_args(args: argparse.Namespace):
+    """Build the :class:`~app.physics.profile.EIProfile` of ``args.profile`` and the profile options.
+
+    Used by every command that takes a PROFILE.csv (``analyze``, ``swing``): ``--mass-g``,
+    ``--length-in``, ``--mapping`` and, where the command offers it, ``--balance-point-in``.
+
+    Raises
+    ------
+    ProfileArgsError
+        With one line naming the option, or the file's row and column, and the reason.
+    """
+    from app.physics.profile import ProfileError, profile_from_points
+    from app.physics.units import g_to_kg, in_to_m
+
+    for option, value in (("--mass-g", args.mass_g), ("--length-in", args.length_in)):
+        if not math.isfinite(value) or value <= 0:
+            raise ProfileArgsError(f"{option}: must be a finite number > 0, got {value:g}")
+    try:
+        positions, eis, rows = read_profile_csv(args.profile)
+    except CsvInputError as exc:
+        raise ProfileArgsError(f"{args.profile}: {exc}") from None
+    balance_point_in = getattr(args, "balance_point_in", None)
+    try:
+        return profile_from_points(
+            positions, eis, length_mm=in_to_m(args.length_in) * 1e3, mass_kg=g_to_kg(args.mass_g),
+            balance_point_mm=None if balance_point_in is None else in_to_m(balance_point_in) * 1e3,
+            mapping=args.mapping)
+    except ProfileError as exc:
+        if exc.row is not None and exc.field in HEADER:
+            message = f"{args.profile}: row {rows[exc.row - 1]}, column {exc.field}: {exc.reason}"
+        elif exc.field == "position_mm":
+            message = f"{args.profile}: {exc.reason}"
+        else:
+            message = f"{_PROFILE_OPTION_OF_FIELD.get(exc.field, exc.field)}: {exc.reason}"
+        raise ProfileArgsError(message) from None
+
+
 # Physics field names -> the option that set them, for one-line errors.
 _OPTION_OF_FIELD = {
     "mass_kg": "--mass-g",
@@ -141,29 +186,19 @@ def _table(result) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from app.physics.labtests import LabSuiteConfig, run_lab_suite
-    from app.physics.profile import ProfileError, profile_from_points
-    from app.physics.units import g_to_kg, in_to_m
+    from app.physics.profile import ProfileError
 
-    for option, value in (("--mass-g", args.mass_g), ("--length-in", args.length_in)):
-        if not math.isfinite(value) or value <= 0:
-            return fail(f"{option}: must be a finite number > 0, got {value:g}")
     try:
-        positions, eis, rows = read_profile_csv(args.profile)
-    except CsvInputError as exc:
-        return fail(f"{args.profile}: {exc}")
+        profile = profile_from_args(args)
+    except ProfileArgsError as exc:
+        return fail(str(exc))
     try:
-        profile = profile_from_points(
-            positions, eis, length_mm=in_to_m(args.length_in) * 1e3, mass_kg=g_to_kg(args.mass_g), mapping=args.mapping
-        )
         config = LabSuiteConfig(tip_mass_g=args.tip_mass_g, clamp_stiffness_nm_per_rad=args.clamp_stiffness_nm_per_rad)
         result = run_lab_suite(profile, config)
     except ProfileError as exc:
-        if exc.row is not None and exc.field in HEADER:
-            return fail(f"{args.profile}: row {rows[exc.row - 1]}, column {exc.field}: {exc.reason}")
         if exc.field == "position_mm" and exc.row is None:
             return fail(f"{args.profile}: {exc.reason}")
-        option = _OPTION_OF_FIELD.get(exc.field, exc.field)
-        return fail(f"{option}: {exc.reason}")
+        return fail(f"{_OPTION_OF_FIELD.get(exc.field, exc.field)}: {exc.reason}")
     if args.json:
         print_json(result.to_dict())
     else:

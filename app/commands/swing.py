@@ -11,7 +11,6 @@ naming the option (or the CSV row and column) and the reason.
 from __future__ import annotations
 
 import argparse
-import math
 
 from app.commands._common import fail, print_json
 from app.commands.flight import add_air_arguments, air_from_args, flight_summary
@@ -60,30 +59,16 @@ def register(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from app.commands.analyze import HEADER, CsvInputError, read_profile_csv
-    from app.physics.flight import DEFAULT_COEFFICIENT_SET, Ball, FlightInputError
-    from app.physics.impact import ImpactInputError
-    from app.physics.profile import ProfileError, profile_from_points
-    from app.physics.swing.robot import RobotSwing, SwingInputError
+    from app.commands.analyze import ProfileArgsError, profile_from_args
+    from app.physics.errors import PhysicsInputError
+    from app.physics.flight import DEFAULT_COEFFICIENT_SET, Ball
+    from app.physics.swing.robot import RobotSwing
     from app.physics.swing.shot import ShotOptions, simulate_shot, tune_swing
-    from app.physics.units import g_to_kg, in_to_m
 
-    for option, value in (("--mass-g", args.mass_g), ("--length-in", args.length_in)):
-        if not math.isfinite(value) or value <= 0:
-            return fail(f"{option}: must be a finite number > 0, got {value:g}")
     try:
-        positions, eis, rows = read_profile_csv(args.profile)
-    except CsvInputError as exc:
-        return fail(f"{args.profile}: {exc}")
-    try:
-        profile = profile_from_points(
-            positions, eis, length_mm=in_to_m(args.length_in) * 1e3, mass_kg=g_to_kg(args.mass_g),
-            balance_point_mm=None if args.balance_point_in is None else in_to_m(args.balance_point_in) * 1e3,
-            mapping=args.mapping)
-    except ProfileError as exc:
-        if exc.row is not None and exc.field in HEADER:
-            return fail(f"{args.profile}: row {rows[exc.row - 1]}, column {exc.field}: {exc.reason}")
-        return fail(f"{OPTION_OF_FIELD.get(exc.field, exc.field)}: {exc.reason}")
+        profile = profile_from_args(args)
+    except ProfileArgsError as exc:
+        return fail(str(exc))
     try:
         head = head_from_args(args)
         swing = RobotSwing(drive=args.drive, downswing_time_s=args.tempo_s, arm_length_m=args.arm_length_m,
@@ -99,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
                               record_history=args.history)
         tuned = tune_swing(profile, swing, head, head_speed_mph=args.head_speed_mph, options=options)
         shot = simulate_shot(profile, tuned, head, Ball(), air_from_args(args), options)
-    except (SwingInputError, ImpactInputError, FlightInputError) as exc:
+    except PhysicsInputError as exc:
         return fail(f"{OPTION_OF_FIELD.get(exc.field, exc.field)}: {exc.reason}")
     d = shot.to_dict(include_history=args.history, include_trajectory=args.trajectory)
     d["swing"] = tuned.to_dict()
