@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import importlib
 
-# Domain packages whose ``models`` module defines tables. A package listed here but not yet
-# written is skipped, so domains can land one at a time.
+# Domain modules that define tables; each must import, or migrations and metadata would silently
+# miss its tables.
 MODEL_MODULES = (
     "app.labs.models",
     "app.audit.models",
@@ -19,8 +19,4 @@ MODEL_MODULES = (
 
 def import_all_models() -> None:
     for name in MODEL_MODULES:
-        try:
-            importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name is None or not name.startswith(exc.name):
-                raise
+        importlib.import_module(name)
