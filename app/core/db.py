@@ -49,12 +49,17 @@ _sessionmaker: sessionmaker[Session] | None = None
 # pool timeout (seen with 32 concurrent clients and the default 5 + 10).
 POOL_SIZE = 10
 POOL_MAX_OVERFLOW = 40
+# An SQLite connection is a file handle, but opening one runs the PRAGMAs below (WAL among them):
+# keep as many open as requests can be in flight (anyio's threadpool has 40 threads) instead of
+# opening and closing overflow connections under load.
+SQLITE_POOL_SIZE = 50
+SQLITE_POOL_MAX_OVERFLOW = 10
 
 
 def make_engine(url: str) -> Engine:
     if url.startswith("sqlite"):
         engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30},
-                               pool_size=POOL_SIZE, max_overflow=POOL_MAX_OVERFLOW)
+                               pool_size=SQLITE_POOL_SIZE, max_overflow=SQLITE_POOL_MAX_OVERFLOW)
 
         @event.listens_for(engine, "connect")
         def _sqlite_pragmas(dbapi_conn, _record):  # noqa: ANN001
