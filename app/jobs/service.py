@@ -9,8 +9,9 @@ never move a job twice or store a chunk's result twice:
   makes it one result per chunk); the lease is released, or the job finished when it was the last;
 - the reaper (``worker/reaper.py``) takes the lease back from a worker whose heartbeat stopped.
 
-Publishing a task message happens after the transaction that created the job commits (a session
-``after_commit`` hook), and a failure to publish (broker down) leaves the job ``queued`` with
+Publishing a task message happens after the transaction that created the job commits (session
+``after_commit`` and ``after_transaction_end`` hooks: the second runs once the connection is back in
+the pool), and a failure to publish (broker down) leaves the job ``queued`` with
 ``published_at`` NULL for the reaper to publish later: submission never depends on the broker.
 """
 
@@ -35,6 +36,7 @@ log = logging.getLogger("shaftlab.jobs")
 TASK_NAME = "shaftlab.advance_job"
 PUBLISH_CONNECT_TIMEOUT_S = 1.0
 _PUBLISH_KEY = "shaftlab_jobs_to_publish"
+_COMMITTED_KEY = "shaftlab_jobs_committed"
 
 
 class JobNotFound(LookupError):
@@ -84,8 +86,23 @@ def submit(session: Session, lab_id: int, kind_name: str, params: dict[str, Any]
 
 
 @event.listens_for(Session, "after_commit")
-def _publish_after_commit(session: Session) -> None:
+def _committed(session: Session) -> None:
+    # A savepoint's commit is not the job row's: wait for the outermost transaction.
+    if session.in_nested_transaction():
+        return
     job_ids = session.info.pop(_PUBLISH_KEY, None)
+    if job_ids:
+        session.info.setdefault(_COMMITTED_KEY, []).extend(job_ids)
+
+
+@event.listens_for(Session, "after_transaction_end")
+def _publish_committed(session: Session, transaction) -> None:  # noqa: ANN001
+    # Fires after the outermost transaction has returned its connection to the pool, so the
+    # bookkeeping in publish() takes a connection without the request still holding one: under a
+    # full pool, holding one while asking for another could stall every request until the timeout.
+    if transaction.parent is not None:
+        return
+    job_ids = session.info.pop(_COMMITTED_KEY, None)
     if job_ids:
         publish(job_ids)
 
