@@ -51,8 +51,10 @@ def submit_job(body: JobIn, session: SessionDep, principal: JobsPrincipal) -> di
     except JobParamsError as exc:
         raise _param_error_422(exc) from None
     audit.record(session, principal, "job.submit", "job", job.id, {"kind": body.kind})
+    # The job as accepted: read after the commit, a fast worker may already have claimed it.
+    accepted = service.job_to_dict(job)
     session.commit()
-    return service.job_to_dict(service.get_job(session, principal.lab_id, job.id))
+    return accepted
 
 
 @router.get("", response_model=JobPage)
