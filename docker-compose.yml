@@ -45,6 +45,7 @@ services:
     environment:
       <<: *shaftlab-env
       SHAFTLAB_ADMIN_PASSWORD: ${SHAFTLAB_ADMIN_PASSWORD:?set SHAFTLAB_ADMIN_PASSWORD}
+      WEB_WORKERS: ${SHAFTLAB_WEB_WORKERS:-2}
     ports:
       - "127.0.0.1:${SHAFTLAB_PORT:-8000}:8000"
     volumes:

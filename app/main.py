@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import importlib
 import math
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +20,7 @@ from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 from sqlalchemy.exc import DataError
 
+from app.core.db import dispose_async_read_engine
 from app.core.limits import RequestLimits
 from app.core.settings import get_settings
 from app.shafts.errors import ConflictError, InputError, NotFoundError
@@ -83,9 +86,16 @@ def _install_error_handlers(app: FastAPI) -> None:
         return JSONResponse({"detail": [exc.to_detail()]}, status_code=409)
 
 
+@asynccontextmanager
+async def _lifespan(_app: FastAPI) -> AsyncIterator[None]:
+    yield
+    await dispose_async_read_engine()
+
+
 def create_app() -> FastAPI:
     settings = get_settings()
     app = FastAPI(
+        lifespan=_lifespan,
         title="ShaftLab",
         version="0.1.0",
         description="Golf-shaft EI profiles, lab-test predictions, swing simulation and optimisation jobs.",

@@ -3,10 +3,12 @@
 For each database (SQLite file, and a PostgreSQL database created for the run on
 127.0.0.1:5432 and dropped afterwards) this script migrates a fresh database, makes a lab
 and an API key, starts ``uvicorn app.main:app`` on loopback as a subprocess, seeds shafts,
-then drives it with ``--clients`` concurrent httpx async clients, each in a closed loop:
+then drives it with concurrent keep-alive connections (a minimal asyncio HTTP/1.1 client,
+:class:`RawClient`), each in a closed loop:
 
-- ``GET /api/v1/shafts/{id}`` on random seeded shafts;
-- ``POST /api/v1/shafts/upload`` of an 18-point CSV with metadata (a new shaft each).
+- ``GET /api/v1/shafts/{id}`` on random seeded shafts, with 1 and ``--clients`` clients;
+- ``POST /api/v1/shafts/upload`` of an 18-point CSV with metadata (a new shaft each, which also
+  queues its analysis job), with each of ``--upload-clients``.
 
 It prints one table: p50 / p95 / p99 latency (ms) and throughput (requests/s), beside the
 targets (GET p95 < 25 ms, upload p95 < 60 ms).  The clients run on the same machine as the
@@ -15,7 +17,8 @@ machine (note the load average printed with the table).
 
 Usage::
 
-    .venv/bin/python bench/bench_api_load.py [--clients 32] [--gets 60] [--uploads 10] [--db sqlite,postgresql]
+    .venv/bin/python bench/bench_api_load.py [--clients 32] [--gets 60] [--uploads 10]
+        [--upload-clients 1,4,32] [--workers 1] [--db sqlite,postgresql]
 """
 
 from __future__ import annotations
@@ -121,23 +124,88 @@ def upload_form(i: int) -> dict:
                      "mass_g": "65", "tags": "bench"}}
 
 
-async def closed_loop(base: str, headers: dict, clients: int, per_client: int, make_request) -> tuple[list, float]:
+BOUNDARY = "shaftlabbenchboundary7f3a"
+
+
+def upload_body(i: int) -> bytes:
+    """The same multipart form as :func:`upload_form`, encoded once by hand for the raw client."""
+    form = upload_form(i)
+    parts = [f'--{BOUNDARY}\r\nContent-Disposition: form-data; name="{k}"\r\n\r\n{v}\r\n'.encode()
+             for k, v in form["data"].items()]
+    name, content, ctype = form["files"]["file"]
+    parts.append(f'--{BOUNDARY}\r\nContent-Disposition: form-data; name="file"; filename="{name}"\r\n'
+                 f"Content-Type: {ctype}\r\n\r\n".encode() + content + b"\r\n")
+    parts.append(f"--{BOUNDARY}--\r\n".encode())
+    return b"".join(parts)
+
+
+class RawClient:
+    """One keep-alive HTTP/1.1 connection, just enough protocol for these requests.
+
+    httpx costs about half a millisecond of CPU per request; on a 2-core machine the load
+    generator would then take most of a core from the server it measures. This client reads the
+    status line, the headers and a ``Content-Length`` (or chunked) body, nothing more.
+    """
+
+    def __init__(self, port: int, auth: str):
+        self.port = port
+        self.auth = auth
+        self.reader: asyncio.StreamReader | None = None
+        self.writer: asyncio.StreamWriter | None = None
+
+    async def connect(self) -> None:
+        self.reader, self.writer = await asyncio.open_connection("127.0.0.1", self.port)
+
+    async def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+            await self.writer.wait_closed()
+
+    async def request(self, method: str, path: str, body: bytes = b"", content_type: str | None = None
+                      ) -> tuple[int, bytes]:
+        head = f"{method} {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer {self.auth}\r\n"
+        if body or method == "POST":
+            head += f"Content-Type: {content_type}\r\nContent-Length: {len(body)}\r\n"
+        self.writer.write(head.encode() + b"\r\n" + body)
+        status = int((await self.reader.readline()).split()[1])
+        length, chunked = 0, False
+        while (line := await self.reader.readline()) not in (b"\r\n", b""):
+            name, _, value = line.partition(b":")
+            name = name.strip().lower()
+            if name == b"content-length":
+                length = int(value)
+            elif name == b"transfer-encoding" and b"chunked" in value.lower():
+                chunked = True
+        if not chunked:
+            return status, await self.reader.readexactly(length)
+        chunks = []
+        while (size := int((await self.reader.readline()).strip(), 16)) > 0:
+            chunks.append(await self.reader.readexactly(size + 2))
+        await self.reader.readline()
+        return status, b"".join(c[:-2] for c in chunks)
+
+
+async def closed_loop(port: int, key: str, clients: int, per_client: int, make_request) -> tuple[list, float]:
     """Each client sends ``per_client`` requests back to back; returns latencies (s) and wall time (s)."""
     latencies: list[float] = []
     errors: list[str] = []
-    limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
-    async with httpx.AsyncClient(base_url=base, headers=headers, limits=limits, timeout=30) as client:
-        async def one_client(c: int) -> None:
-            for n in range(per_client):
-                t0 = time.perf_counter()
-                r = await make_request(client, c * per_client + n)
-                latencies.append(time.perf_counter() - t0)
-                if r.status_code >= 300:
-                    errors.append(f"{r.status_code} {r.text[:120]}")
+    conns = [RawClient(port, key) for _ in range(clients)]
+    await asyncio.gather(*(c.connect() for c in conns))
 
+    async def one_client(c: int) -> None:
+        for n in range(per_client):
+            t0 = time.perf_counter()
+            status, body = await make_request(conns[c], c * per_client + n)
+            latencies.append(time.perf_counter() - t0)
+            if status >= 300:
+                errors.append(f"{status} {body[:120]!r}")
+
+    try:
         t0 = time.perf_counter()
         await asyncio.gather(*(one_client(c) for c in range(clients)))
         wall = time.perf_counter() - t0
+    finally:
+        await asyncio.gather(*(c.close() for c in conns))
     if errors:
         raise RuntimeError(f"{len(errors)} failed requests, e.g. {errors[0]}")
     return latencies, wall
@@ -162,23 +230,26 @@ async def run_backend(kind: str, args: argparse.Namespace) -> dict:
                     ids.append(r.json()["id"])
             rng = random.Random(3)
 
-            async def get(client, _i):
-                return await client.get(f"/api/v1/shafts/{rng.choice(ids)}")
+            async def get(client: RawClient, _i: int) -> tuple[int, bytes]:
+                return await client.request("GET", f"/api/v1/shafts/{rng.choice(ids)}")
 
-            async def upload(client, i):
-                return await client.post("/api/v1/shafts/upload", **upload_form(10_000 + i))
+            multipart = f"multipart/form-data; boundary={BOUNDARY}"
 
-            await closed_loop(base, headers, args.clients, 5, get)  # warm-up: connections, caches
+            async def upload(client: RawClient, i: int) -> tuple[int, bytes]:
+                return await client.request("POST", "/api/v1/shafts/upload", upload_body(10_000 + i), multipart)
+
+            await closed_loop(port, key, args.clients, 20, get)  # warm-up: connections, caches
+            runs = []
             # One client first: the cost of a request without queueing, beside the loaded figure.
-            get1_lat, get1_wall = await closed_loop(base, headers, 1, args.gets * 2, get)
-            up1_lat, up1_wall = await closed_loop(base, headers, 1, args.uploads * 2, upload)
-            get_lat, get_wall = await closed_loop(base, headers, args.clients, args.gets, get)
-            up_lat, up_wall = await closed_loop(base, headers, args.clients, args.uploads, upload)
-            return {"db": kind,
-                    "runs": [("GET", 1, get1_lat, get1_wall, TARGET_GET_P95_MS),
-                             ("upload", 1, up1_lat, up1_wall, TARGET_UPLOAD_P95_MS),
-                             ("GET", args.clients, get_lat, get_wall, TARGET_GET_P95_MS),
-                             ("upload", args.clients, up_lat, up_wall, TARGET_UPLOAD_P95_MS)]}
+            for clients in (1, args.clients):
+                lat, wall = await closed_loop(port, key, clients, args.gets * (2 if clients == 1 else 1), get)
+                runs.append(("GET", clients, lat, wall, TARGET_GET_P95_MS))
+            for clients in args.upload_clients:
+                # The same number of uploads at every concurrency, so each row stores as many rows.
+                per_client = max(1, args.uploads * args.clients // clients)
+                lat, wall = await closed_loop(port, key, clients, per_client, upload)
+                runs.append(("upload", clients, lat, wall, TARGET_UPLOAD_P95_MS))
+            return {"db": kind, "runs": runs}
         finally:
             if proc is not None:
                 proc.terminate()
@@ -191,11 +262,18 @@ def main() -> int:
     parser.add_argument("--clients", type=int, default=32)
     parser.add_argument("--gets", type=int, default=60, help="GET requests per client")
     parser.add_argument("--uploads", type=int, default=10, help="uploads per client")
+    parser.add_argument("--upload-clients", default="1,4,32",
+                        type=lambda v: [int(x) for x in v.split(",")], help="concurrencies of the upload runs")
     parser.add_argument("--db", default="sqlite,postgresql")
     parser.add_argument("--workers", type=int, default=1, help="uvicorn worker processes")
     args = parser.parse_args()
     load_before = os.getloadavg()[0]
-    rows = [asyncio.run(run_backend(kind, args)) for kind in args.db.split(",")]
+    try:  # the C event loop, so the load generator takes less of the cores it shares with the server
+        import uvloop
+        run = uvloop.run
+    except ImportError:
+        run = asyncio.run
+    rows = [run(run_backend(kind, args)) for kind in args.db.split(",")]
     ms = 1e3
     print(f"\nclosed loop, uvicorn ({args.workers} worker process(es)) on loopback, clients in this process; {os.cpu_count()} cores; "
           f"1-min load average before {load_before:.2f}, after {os.getloadavg()[0]:.2f}")

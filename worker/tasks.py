@@ -41,9 +41,11 @@ class LeaseLost(JobCancelled):
 @worker_process_init.connect
 def _fresh_engine_in_child(**_kwargs) -> None:
     # A forked pool child must not share the parent's database connections.
-    if db._engine is not None:
-        db._engine.dispose(close=False)
+    for engine in (db._engine, db._read_engine):
+        if engine is not None:
+            engine.dispose(close=False)
     db._engine = None
+    db._read_engine = None
     db._sessionmaker = None
 
 

@@ -17,6 +17,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "and serve the API with uvicorn. Configuration comes from the environment (see README).")
     parser.add_argument("--host", default=None, help="bind address (default: HOST setting, 127.0.0.1)")
     parser.add_argument("--port", type=int, default=None, help="port (default: PORT setting, 8000)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="API worker processes (default: WEB_WORKERS setting, 1)")
     parser.add_argument("--no-migrate", action="store_true", help="do not run `alembic upgrade head` first")
     parser.set_defaults(func=run)
 
@@ -60,6 +62,9 @@ def run(args: argparse.Namespace) -> int:
     port = args.port if args.port is not None else settings.port
     if not 0 < port < 65536:
         return fail(f"--port must be between 1 and 65535, got {port}")
+    workers = args.workers if args.workers is not None else settings.web_workers
+    if not 1 <= workers <= 64:
+        return fail(f"--workers must be between 1 and 64, got {workers}")
     if settings.is_sqlite:
         settings.data_dir.mkdir(parents=True, exist_ok=True)
     if not args.no_migrate:
@@ -71,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
     try:
         print(f"ShaftLab on http://{host}:{port}  (API docs: http://{host}:{port}/docs)", flush=True)
-        uvicorn.run("app.main:app", host=host, port=port, log_level="info")
+        uvicorn.run("app.main:app", host=host, port=port, log_level="info", workers=workers)
     finally:
         for stop in reversed(stoppers):
             stop()

@@ -8,14 +8,21 @@ concurrent reader + writer processes).
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import asyncio
+import sqlite3
+import threading
+import weakref
+from collections.abc import AsyncIterator, Callable, Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from datetime import UTC, datetime
-from typing import Annotated
+from typing import Annotated, TypeVar
 
 from fastapi import Depends
 from sqlalchemy import DateTime, MetaData, create_engine, event
-from sqlalchemy.engine import Engine
+from sqlalchemy.engine import Connection, Engine
+from sqlalchemy.exc import DBAPIError
+from sqlalchemy.ext.asyncio import AsyncEngine, create_async_engine
 from sqlalchemy.orm import DeclarativeBase, Session, sessionmaker
 
 from app.core.settings import get_settings
@@ -70,8 +77,160 @@ def make_engine(url: str) -> Engine:
             cur.execute("PRAGMA synchronous=NORMAL")
             cur.close()
 
+        _queue_sqlite_writers(engine)
         return engine
     return create_engine(url, pool_pre_ping=True, pool_size=POOL_SIZE, max_overflow=POOL_MAX_OVERFLOW)
+
+
+SQLITE_WRITE_WAIT_S = 30.0
+_SQLITE_WRITE_LOCKS: weakref.WeakKeyDictionary[Engine, threading.Lock] = weakref.WeakKeyDictionary()
+
+
+def sqlite_write_lock(engine: Engine) -> threading.Lock | None:
+    """The lock :func:`_queue_sqlite_writers` gave ``engine``, None for PostgreSQL."""
+    return _SQLITE_WRITE_LOCKS.get(engine)
+_WRITE_VERBS = ("INSERT", "UPDATE", "DELETE", "REPLACE")
+
+
+def _queue_sqlite_writers(engine: Engine) -> None:
+    """Make this process's write transactions on ``engine`` take turns on a lock, in arrival order.
+
+    SQLite has one writer at a time. Left to itself, a connection that finds the file locked sleeps
+    in its busy handler (1, 2, 5 ... 100 ms) and retries, so under concurrent uploads a few writers
+    keep losing: 4 clients gave a p50 of 18 ms and a p95 of 90 ms. Here a transaction takes the
+    lock at its first write statement, the point where SQLite would take its own write lock, and
+    gives it back at commit or rollback (or when its connection returns to the pool), so threads
+    queue instead. Other processes (the worker, more API processes) still meet the busy handler.
+    """
+    lock = _SQLITE_WRITE_LOCKS[engine] = threading.Lock()
+    key = "shaftlab_holds_write_lock"
+
+    def release(info: dict) -> None:
+        if info.pop(key, False):
+            lock.release()
+
+    @event.listens_for(engine, "before_cursor_execute")
+    def _take(conn, _cursor, statement, _params, _context, _executemany):  # noqa: ANN001
+        if key not in conn.info and statement.lstrip()[:7].upper().startswith(_WRITE_VERBS):
+            if not lock.acquire(timeout=SQLITE_WRITE_WAIT_S):
+                # What SQLite itself raises when its busy timeout runs out.
+                raise sqlite3.OperationalError(f"database is locked (no turn to write within "
+                                               f"{SQLITE_WRITE_WAIT_S:.0f} s)")
+            conn.info[key] = True
+
+    @event.listens_for(engine, "commit")
+    @event.listens_for(engine, "rollback")
+    def _give_back(conn):  # noqa: ANN001
+        release(conn.info)
+
+    @event.listens_for(engine, "checkin")
+    def _give_back_at_checkin(_dbapi_conn, record):  # noqa: ANN001
+        release(record.info)
+
+
+T = TypeVar("T")
+_read_engine: Engine | None = None
+
+# PostgreSQL cancels a read of the fast path that runs longer than this: those reads are single
+# indexed lookups, and one that hangs (a lock taken by a migration) must fail, not pile up.
+READ_STATEMENT_TIMEOUT_MS = 2000
+
+
+def make_read_engine(url: str) -> Engine:
+    """The SQLite engine of :func:`run_read`: autocommit, read-only, and a small pool, since a loop
+    runs one read at a time."""
+    engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30},
+                           isolation_level="AUTOCOMMIT", pool_size=2, max_overflow=2)
+
+    @event.listens_for(engine, "connect")
+    def _sqlite_pragmas(dbapi_conn, _record):  # noqa: ANN001
+        cur = dbapi_conn.cursor()
+        cur.execute("PRAGMA foreign_keys=ON")
+        cur.execute("PRAGMA query_only=ON")
+        cur.close()
+
+    return engine
+
+
+def read_engine() -> Engine:
+    """The SQLite read engine of :func:`run_read` (PostgreSQL reads use :func:`async_read_engine`)."""
+    global _read_engine
+    if _read_engine is None:
+        get_engine()  # creates the SQLite data directory first
+        _read_engine = make_read_engine(get_settings().resolved_database_url)
+    return _read_engine
+
+
+@dataclass
+class _AsyncReadPath:
+    engine: AsyncEngine
+    # Readers queue here, first come first served, rather than in the pool, whose waiters a newly
+    # arriving read can overtake: with 32 clients that starved a few reads for half a second.
+    slots: asyncio.Semaphore
+
+
+# An asyncio connection belongs to the event loop that opened it: one engine per loop. A server
+# process has one loop; a test client without a lifespan makes a loop per request, and a loop's
+# engine goes with the loop.
+_async_read_paths: weakref.WeakKeyDictionary[asyncio.AbstractEventLoop, _AsyncReadPath] = weakref.WeakKeyDictionary()
+# Reads of one process at the server at once. Two cores: more only adds server processes that
+# compete for them (GET one shaft, 32 clients, 1 API process: 2 -> 1,345/s, 4 -> 1,450-1,557/s,
+# 8 -> 1,431-1,516/s with a longer tail).
+ASYNC_READ_CONNECTIONS = 4
+
+
+def _async_read_path() -> _AsyncReadPath:
+    loop = asyncio.get_running_loop()
+    path = _async_read_paths.get(loop)
+    if path is None:
+        options = f"-c statement_timeout={READ_STATEMENT_TIMEOUT_MS} -c default_transaction_read_only=on"
+        engine = create_async_engine(get_settings().resolved_database_url, isolation_level="AUTOCOMMIT",
+                                     pool_size=ASYNC_READ_CONNECTIONS, max_overflow=0,
+                                     connect_args={"options": options})
+        path = _async_read_paths[loop] = _AsyncReadPath(engine, asyncio.Semaphore(ASYNC_READ_CONNECTIONS))
+    return path
+
+
+def async_read_engine() -> AsyncEngine:
+    """The PostgreSQL read engine of the running event loop (psycopg's asyncio connections)."""
+    return _async_read_path().engine
+
+
+async def dispose_async_read_engine() -> None:
+    """Close the running loop's read connections (the app's shutdown)."""
+    path = _async_read_paths.pop(asyncio.get_running_loop(), None)
+    if path is not None:
+        await path.engine.dispose()
+
+
+async def run_read(fn: Callable[[Connection], T]) -> T:
+    """Run ``fn(connection)``, a few indexed SELECTs, without a thread-pool hand-off.
+
+    For the hottest GETs and for authentication, called from ``async`` code. On this stack a
+    thread-pool hand-off costs more than the read (GET one shaft on 2 cores, 32 clients: 1,776
+    requests/s with the read on the loop against 698 through one hand-off; docs/notes/issue-3.md).
+
+    - SQLite: ``fn`` runs on the loop itself. A reader in WAL mode never waits for a writer, and
+      the read is a few B-tree lookups in a local file.
+    - PostgreSQL: ``fn`` runs on an asyncio connection (``AsyncConnection.run_sync``), so the loop
+      serves other requests while the server works; the statement timeout bounds a stuck read.
+
+    The connections are read-only on both databases, and in autocommit: a single SELECT is its
+    own snapshot, with no BEGIN or ROLLBACK round trip. A connection the server dropped (restart,
+    termination) fails once and the read is retried on a fresh one.
+    """
+    for attempt in (1, 2):
+        try:
+            if get_settings().is_sqlite:
+                with read_engine().connect() as conn:
+                    return fn(conn)
+            path = _async_read_path()
+            async with path.slots, path.engine.connect() as aconn:
+                return await aconn.run_sync(fn)
+        except DBAPIError as exc:
+            if attempt == 2 or not exc.connection_invalidated:
+                raise
+    raise AssertionError("unreachable")
 
 
 def get_engine() -> Engine:
@@ -87,11 +246,15 @@ def get_engine() -> Engine:
 
 def reset_engine() -> None:
     """Forget the cached engine (tests switch databases by changing settings)."""
-    global _engine, _sessionmaker
-    if _engine is not None:
-        _engine.dispose()
+    global _engine, _sessionmaker, _read_engine
+    for engine in (_engine, _read_engine):
+        if engine is not None:
+            engine.dispose()
     _engine = None
+    _read_engine = None
     _sessionmaker = None
+    # Their connections belong to event loops; they close when collected.
+    _async_read_paths.clear()
     get_settings.cache_clear()
 
 
@@ -115,12 +278,17 @@ def session_scope() -> Iterator[Session]:
         session.close()
 
 
-def get_session() -> Iterator[Session]:
+async def get_session() -> AsyncIterator[Session]:
     """FastAPI dependency: one session, hence one transaction, per request.
 
     The route (or its service) calls ``session.commit()`` itself before it returns,
     so a client never sees a 2xx for a transaction that did not commit; anything
     left uncommitted is rolled back here.
+
+    An async generator although the session is synchronous: a sync generator dependency costs
+    two thread-pool hand-offs per request (enter and exit), a third of a GET's CPU under load.
+    Making a session opens no connection; the ``close()`` here, on the event loop, is at most the
+    ROLLBACK of a read transaction a route left open (a write route has committed already).
     """
     session = session_factory()()
     try:

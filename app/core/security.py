@@ -28,15 +28,17 @@ import secrets
 import time
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
-from typing import Annotated
+from typing import Annotated, Any
 
 from fastapi import Depends, HTTPException, Path, Request, status
-from sqlalchemy import delete, select
+from fastapi.concurrency import run_in_threadpool
+from sqlalchemy import bindparam, delete, select, update
 from sqlalchemy.dialects.postgresql import insert as pg_insert
 from sqlalchemy.dialects.sqlite import insert as sqlite_insert
+from sqlalchemy.engine import Connection
 from sqlalchemy.orm import Session
 
-from app.core.db import SessionDep, utcnow
+from app.core.db import SessionDep, run_read, utcnow
 from app.core.settings import get_settings
 from app.labs.models import ROLES, SCOPES, ApiKey, RateCounter, User, WebSession
 
@@ -163,34 +165,79 @@ def _forbidden(detail: str) -> HTTPException:
     return HTTPException(status.HTTP_403_FORBIDDEN, detail=detail)
 
 
-def principal_from_api_key(session: Session, token: str) -> Principal:
-    """Resolve a Bearer token to a principal, or raise 401."""
+# Verified keys, per process: sha256 digest -> (time.monotonic() deadline, principal). Only keys
+# that passed are kept, so a revoked or unknown key is looked up every time; a revocation made in
+# this process forgets the key at once (forget_api_key), one made in another process is seen here
+# within Settings.api_key_cache_s.
+_verified_keys: dict[str, tuple[float, Principal]] = {}
+VERIFIED_KEYS_MAX = 4096
+
+_K = ApiKey.__table__.c
+_KEY_BY_PREFIX = select(_K.id, _K.lab_id, _K.key_hash, _K.role, _K.scopes, _K.created_by_user_id,
+                        _K.last_used_at, _K.revoked_at).where(_K.prefix == bindparam("prefix"))
+_W = WebSession.__table__.c
+_U = User.__table__.c
+_SESSION_AND_USER = (select(_W.csrf_token, _W.expires_at, _W.revoked_at, _U.id.label("user_id"), _U.lab_id,
+                            _U.role, _U.is_active)
+                     .join_from(WebSession.__table__, User.__table__, _W.user_id == _U.id)
+                     .where(_W.token_hash == bindparam("token_hash")))
+
+
+def forget_api_key(key_id: int) -> None:
+    """Drop a key from this process's cache of verified keys (called when it is revoked)."""
+    for digest, (_deadline, principal) in list(_verified_keys.items()):
+        if principal.api_key_id == key_id:
+            _verified_keys.pop(digest, None)
+
+
+def _stamp_last_used(key_id: int, when: datetime) -> None:
+    from app.core.db import session_scope
+
+    with session_scope() as session:
+        session.execute(update(ApiKey).where(ApiKey.id == key_id).values(last_used_at=when))
+
+
+async def principal_from_api_key(token: str) -> Principal:
+    """Resolve a Bearer token to a principal, or raise 401.
+
+    A cache hit costs one SHA-256; a miss is one indexed SELECT on the event loop
+    (:func:`app.core.db.run_read`), plus a thread-pool UPDATE of ``last_used_at`` when that stamp
+    is older than ``LAST_USED_RESOLUTION``.
+    """
     prefix = parse_api_key(token)
     if prefix is None:
         raise _unauthorized("invalid API key: expected 'Authorization: Bearer slk_<prefix>_<secret>'")
     digest = sha256_hex(token)
-    match: ApiKey | None = None
-    for candidate in session.scalars(select(ApiKey).where(ApiKey.prefix == prefix)):
-        if hmac.compare_digest(candidate.key_hash, digest):
-            match = candidate
+    # A dict lookup by digest is not constant-time, but the digest of a 256-bit random secret
+    # leaks nothing an attacker can steer; the row comparison below is constant-time.
+    cached = _verified_keys.get(digest)
+    if cached is not None and cached[0] > time.monotonic():
+        return cached[1]
+
+    def lookup(conn: Connection) -> Any:
+        match = None
+        for row in conn.execute(_KEY_BY_PREFIX, {"prefix": prefix}):
+            if hmac.compare_digest(row.key_hash, digest):
+                match = row
+        return match
+
+    match = await run_read(lookup)
     if match is None:
         raise _unauthorized("invalid API key")
     if match.revoked_at is not None:
+        _verified_keys.pop(digest, None)
         raise _unauthorized("API key revoked")
     now = utcnow()
-    last = match.last_used_at
-    if last is None or _aware(last) < now - LAST_USED_RESOLUTION:
-        match.last_used_at = now
-        # Committed now, before the route runs, so it never rides along with (or is lost by) the
-        # route's own transaction.
-        session.commit()
-    return Principal(
-        lab_id=match.lab_id,
-        user_id=match.created_by_user_id,
-        api_key_id=match.id,
-        role=match.role,
-        scopes=effective_scopes(match.role, match.scopes),
-    )
+    if match.last_used_at is None or _aware(match.last_used_at) < now - LAST_USED_RESOLUTION:
+        await run_in_threadpool(_stamp_last_used, match.id, now)
+    principal = Principal(lab_id=match.lab_id, user_id=match.created_by_user_id, api_key_id=match.id,
+                          role=match.role, scopes=effective_scopes(match.role, match.scopes))
+    ttl_s = get_settings().api_key_cache_s
+    if ttl_s > 0:
+        if len(_verified_keys) >= VERIFIED_KEYS_MAX:
+            _verified_keys.clear()
+        _verified_keys[digest] = (time.monotonic() + ttl_s, principal)
+    return principal
 
 
 def _aware(value: datetime) -> datetime:
@@ -198,21 +245,15 @@ def _aware(value: datetime) -> datetime:
     return value if value.tzinfo is not None else value.replace(tzinfo=UTC)
 
 
-def session_row_for_token(session: Session, token: str) -> WebSession | None:
-    """The live (not revoked, not expired) session row for a cookie value, or None."""
-    row = session.scalar(select(WebSession).where(WebSession.token_hash == sha256_hex(token)))
+async def principal_from_session_cookie(request: Request, token: str) -> Principal:
+    """Resolve the session cookie to a principal (checking CSRF on unsafe methods), or raise.
+
+    One SELECT of the session row joined to its user, on the event loop (:func:`run_read`).
+    """
+    row = await run_read(lambda conn: conn.execute(_SESSION_AND_USER, {"token_hash": sha256_hex(token)}).first())
     if row is None or row.revoked_at is not None or _aware(row.expires_at) <= utcnow():
-        return None
-    return row
-
-
-def principal_from_session_cookie(session: Session, request: Request, token: str) -> Principal:
-    """Resolve the session cookie to a principal (checking CSRF on unsafe methods), or raise."""
-    row = session_row_for_token(session, token)
-    if row is None:
         raise _unauthorized("session expired or logged out: log in again")
-    user = session.get(User, row.user_id)
-    if user is None or not user.is_active:
+    if not row.is_active:
         raise _unauthorized("user disabled")
     if request.method in UNSAFE_METHODS:
         sent = request.headers.get(CSRF_HEADER, "")
@@ -221,25 +262,29 @@ def principal_from_session_cookie(session: Session, request: Request, token: str
         if not hmac.compare_digest(sent.encode("utf-8"), row.csrf_token.encode("utf-8")):
             raise _forbidden(f"CSRF check failed: header {CSRF_HEADER} does not match the session")
     return Principal(
-        lab_id=user.lab_id,
-        user_id=user.id,
+        lab_id=row.lab_id,
+        user_id=row.user_id,
         api_key_id=None,
-        role=user.role,
-        scopes=effective_scopes(user.role),
+        role=row.role,
+        scopes=effective_scopes(row.role),
     )
 
 
-def get_principal(request: Request, session: SessionDep) -> Principal:
-    """FastAPI dependency: the authenticated caller, whatever its scopes. 401 if there is none."""
+async def get_principal(request: Request) -> Principal:
+    """FastAPI dependency: the authenticated caller, whatever its scopes. 401 if there is none.
+
+    ``async`` and sessionless: every route depends on it, and a sync dependency would cost each
+    request a thread-pool hand-off.
+    """
     header = request.headers.get("Authorization")
     if header is not None:
         scheme, _, token = header.partition(" ")
         if scheme.lower() != "bearer" or not token.strip():
             raise _unauthorized("Authorization header must be 'Bearer <api key>'")
-        return principal_from_api_key(session, token.strip())
+        return await principal_from_api_key(token.strip())
     cookie = request.cookies.get(SESSION_COOKIE)
     if cookie:
-        return principal_from_session_cookie(session, request, cookie)
+        return await principal_from_session_cookie(request, cookie)
     raise _unauthorized("not authenticated: send 'Authorization: Bearer <api key>' or log in")
 
 
@@ -309,7 +354,8 @@ def enforce_rate_limit(session: Session, principal: Principal, bucket: str, limi
 # --- scope and role checks -------------------------------------------------------------------
 
 
-def require_read(principal: AnyPrincipal) -> Principal:
+async def require_read(principal: AnyPrincipal) -> Principal:
+    # async: no I/O here, and a sync dependency would cost a thread-pool hand-off per request.
     if not principal.can("read"):
         raise _forbidden("this credential lacks the 'read' scope")
     return principal
@@ -335,7 +381,7 @@ def require_jobs(request: Request, session: SessionDep, principal: AnyPrincipal)
     return principal
 
 
-def require_admin(request: Request, principal: AnyPrincipal) -> Principal:
+async def require_admin(request: Request, principal: AnyPrincipal) -> Principal:
     if principal.role != "admin":
         raise _forbidden("admin role required")
     needed = "write" if request.method in UNSAFE_METHODS else "read"

@@ -30,8 +30,14 @@ class Settings(BaseSettings):
     )
     host: str = "127.0.0.1"
     port: int = 8000
+    web_workers: int = Field(default=1, ge=1, le=64, description=(
+        "uvicorn worker processes started by `shaftlab serve`; one per core on a machine that does "
+        "little else"))
     cookie_secure: bool = Field(default=False, description="Set the Secure flag on cookies (behind HTTPS)")
     session_ttl_hours: int = 12
+    api_key_cache_s: float = Field(default=10.0, ge=0, description=(
+        "How long an API process trusts a key it has verified before reading its row again; a key "
+        "revoked through another process stops working within this time (0: read every request)"))
 
     max_upload_bytes: int = 1024 * 1024
     max_csv_rows: int = 10_000

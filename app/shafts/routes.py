@@ -16,7 +16,7 @@ from pydantic import ValidationError
 from sqlalchemy.orm import Session
 
 from app.audit import service as audit
-from app.core.db import SessionDep
+from app.core.db import SessionDep, run_read
 from app.core.security import Principal, ReadPrincipal, WritePrincipal
 from app.core.settings import get_settings
 from app.shafts import service
@@ -223,8 +223,11 @@ def bulk_import(body: BulkImport, request: Request, session: SessionDep, princip
 
 
 @router.get("/{shaft_id}", response_model=ShaftOut, summary="Get a shaft")
-def get_shaft(shaft_id: ShaftId, session: SessionDep, principal: ReadPrincipal) -> ShaftOut:
-    return _released(session, service.get_shaft_out(session, principal.lab_id, shaft_id))
+async def get_shaft(shaft_id: ShaftId, principal: ReadPrincipal) -> Response:
+    # The hottest read (lab scripts poll it): one SELECT on the event loop, no thread-pool
+    # hand-off, and the model serialised once rather than validated again by FastAPI.
+    out = await run_read(lambda conn: service.get_shaft_out(conn, principal.lab_id, shaft_id))
+    return Response(out.model_dump_json(), media_type="application/json")
 
 
 @router.patch("/{shaft_id}", response_model=ShaftOut, summary="Change a shaft's metadata")

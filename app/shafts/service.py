@@ -20,6 +20,7 @@ from typing import Any
 from sqlalchemy import bindparam, delete, func, or_, select
 from sqlalchemy.dialects.postgresql import insert as pg_insert
 from sqlalchemy.dialects.sqlite import insert as sqlite_insert
+from sqlalchemy.engine import Connection
 from sqlalchemy.orm import Session
 
 from app.physics.profile import EIProfile, ProfileError, profile_from_points
@@ -158,7 +159,11 @@ _SHAFT_OUT = select(
     select(func.count()).where(_M.shaft_id == _S.id).scalar_subquery().label("measurement_count"),
     select(func.max(_M.id)).where(_M.shaft_id == _S.id).scalar_subquery().label("latest_measurement_id"),
 )
-_ONE_SHAFT_OUT = _SHAFT_OUT.where(_S.id == bindparam("shaft_id"), _S.lab_id == bindparam("lab_id"))
+# One row per tag (one with a NULL tag for an untagged shaft): the whole view in one statement.
+_ONE_SHAFT_OUT = (_SHAFT_OUT.add_columns(_T.tag)
+                  .outerjoin(ShaftTag.__table__, _T.shaft_id == _S.id)
+                  .where(_S.id == bindparam("shaft_id"), _S.lab_id == bindparam("lab_id"))
+                  .order_by(_T.tag))
 _TAGS_OF = (select(_T.shaft_id, _T.tag).where(_T.shaft_id.in_(bindparam("shaft_ids", expanding=True)))
             .order_by(_T.tag))
 
@@ -171,12 +176,13 @@ def _outs_from_rows(session: Session, rows: Sequence[Any]) -> list[ShaftOut]:
     return [ShaftOut(**row, tags=tags[row["id"]]) for row in rows]
 
 
-def get_shaft_out(session: Session, lab_id: int, shaft_id: int) -> ShaftOut:
-    """:func:`get_shaft` and :func:`shaft_out` in one query plus one for the tags: the hot read path."""
-    row = session.execute(_ONE_SHAFT_OUT, {"shaft_id": shaft_id, "lab_id": lab_id}).mappings().first()
-    if row is None:
+def get_shaft_out(conn: Connection | Session, lab_id: int, shaft_id: int) -> ShaftOut:
+    """:func:`get_shaft` and :func:`shaft_out` in one statement: the hot read path."""
+    rows = conn.execute(_ONE_SHAFT_OUT, {"shaft_id": shaft_id, "lab_id": lab_id}).mappings().all()
+    if not rows:
         raise NotFoundError("shaft", shaft_id)
-    return _outs_from_rows(session, [row])[0]
+    fields = {k: v for k, v in rows[0].items() if k != "tag"}
+    return ShaftOut(**fields, tags=[row["tag"] for row in rows if row["tag"] is not None])
 
 
 def get_shaft(session: Session, lab_id: int, shaft_id: int) -> Shaft:

@@ -143,6 +143,49 @@ def test_revoked_key_gets_401(mini):
         assert r.headers["WWW-Authenticate"] == "Bearer"
 
 
+def test_a_key_revoked_by_another_process_stops_working_within_the_cache_time(mini, monkeypatch):
+    """Revocation written straight to the table, as another API process would, bypasses this
+    process's cache of verified keys: honoured once the cache time has passed, at once with 0."""
+    from sqlalchemy import update
+
+    now = {"t": 1000.0}
+    monkeypatch.setattr(security.time, "monotonic", lambda: now["t"])
+    monkeypatch.setenv("API_KEY_CACHE_S", "10")
+    security.get_settings.cache_clear()
+    _, key_id, plaintext = make_lab_key("lab-a")
+    assert mini.get("/read", headers=bearer(plaintext)).status_code == 200
+    with session_scope() as s:
+        s.execute(update(ApiKey).where(ApiKey.id == key_id).values(revoked_at=security.utcnow()))
+    now["t"] += 9.0
+    assert mini.get("/read", headers=bearer(plaintext)).status_code == 200
+    now["t"] += 1.5
+    r = mini.get("/read", headers=bearer(plaintext))
+    assert r.status_code == 401 and r.json()["detail"] == "API key revoked"
+
+    monkeypatch.setenv("API_KEY_CACHE_S", "0")
+    security.get_settings.cache_clear()
+    _, key_id, plaintext = make_lab_key("lab-b")
+    assert mini.get("/read", headers=bearer(plaintext)).status_code == 200
+    with session_scope() as s:
+        s.execute(update(ApiKey).where(ApiKey.id == key_id).values(revoked_at=security.utcnow()))
+    assert mini.get("/read", headers=bearer(plaintext)).status_code == 401
+    security.get_settings.cache_clear()
+
+
+def test_last_used_is_stamped_once_per_resolution_not_per_request(mini):
+    _, key_id, plaintext = make_lab_key("lab-a")
+    with session_scope() as s:
+        assert s.get(ApiKey, key_id).last_used_at is None
+    assert mini.get("/read", headers=bearer(plaintext)).status_code == 200
+    with session_scope() as s:
+        first = s.get(ApiKey, key_id).last_used_at
+    assert first is not None
+    security.forget_api_key(key_id)  # a cache miss: the row is read again, the stamp is fresh
+    assert mini.get("/read", headers=bearer(plaintext)).status_code == 200
+    with session_scope() as s:
+        assert s.get(ApiKey, key_id).last_used_at == first
+
+
 def test_revoked_key_gets_401_through_the_admin_api(client):
     _, _, admin_key = make_lab_key("lab-a", role="admin")
     created = client.post("/api/v1/lab/api-keys", json={"name": "robot", "scopes": ["read"]},

@@ -1,0 +1,98 @@
+"""The read path that hot GETs run on the event loop (app.core.db.run_read): read-only, one
+statement per GET of a shaft, and a dropped connection retried once (issue 3)."""
+
+from __future__ import annotations
+
+import asyncio
+
+import pytest
+from sqlalchemy import create_engine, event, text
+from sqlalchemy.engine import Engine, make_url
+from sqlalchemy.exc import DBAPIError
+
+from app.core import db
+
+CSV = b"position_mm,ei_nm2\n125,29.0\n400,40.0\n800,60.0\n1100,90.0\n"
+
+
+def _upload(client, headers, tags: str = "b,a") -> dict:
+    r = client.post("/api/v1/shafts/upload", headers=headers, files={"file": ("p.csv", CSV, "text/csv")},
+                    data={"name": "read path", "length_in": "46", "mass_g": "65", "tags": tags})
+    assert r.status_code == 201, r.text
+    return r.json()
+
+
+def _new_lab_key() -> dict[str, str]:
+    import secrets
+
+    from app.labs import service
+
+    with db.session_scope() as s:
+        lab = service.create_lab(s, f"lab-{secrets.token_hex(5)}")
+        _key, plaintext = service.create_api_key(s, lab.id, "read,write,jobs", "fitter", "read path")
+    return {"Authorization": f"Bearer {plaintext}"}
+
+
+def test_read_connections_refuse_writes(app_env):
+    with pytest.raises(DBAPIError):
+        asyncio.run(db.run_read(lambda conn: conn.execute(text("CREATE TABLE read_path_probe (x INTEGER)"))))
+    with pytest.raises(DBAPIError):
+        asyncio.run(db.run_read(lambda conn: conn.execute(text("DELETE FROM labs"))))
+
+
+def test_get_shaft_is_one_statement_and_matches_the_list_view(api_client, lab_key):
+    shaft = _upload(api_client, lab_key.headers)
+    statements: list[str] = []
+    listener = lambda *args: statements.append(args[2])  # noqa: E731  (conn, cursor, statement, ...)
+    # Every engine: the SQLite read engine, or the asyncio PostgreSQL one of the client's loop.
+    event.listen(Engine, "before_cursor_execute", listener)
+    try:
+        r = api_client.get(f"/api/v1/shafts/{shaft['id']}", headers=lab_key.headers)
+    finally:
+        event.remove(Engine, "before_cursor_execute", listener)
+    assert r.status_code == 200, r.text
+    assert len(statements) == 1, statements
+    one = r.json()
+    listed = api_client.get("/api/v1/shafts", headers=lab_key.headers).json()["items"]
+    assert one == next(item for item in listed if item["id"] == shaft["id"])
+    assert one["tags"] == ["a", "b"] and one["measurement_count"] == 1
+
+    untagged = _upload(api_client, lab_key.headers, tags="")
+    r = api_client.get(f"/api/v1/shafts/{untagged['id']}", headers=lab_key.headers)
+    assert r.status_code == 200 and r.json()["tags"] == []
+    r = api_client.get("/api/v1/shafts/999999999", headers=lab_key.headers)
+    assert r.status_code == 404
+
+
+@pytest.fixture()
+def pg_client(pg_url, tmp_path, monkeypatch):
+    from fastapi.testclient import TestClient
+
+    from app.main import create_app
+
+    monkeypatch.setenv("DATABASE_URL", pg_url)
+    monkeypatch.setenv("DATA_DIR", str(tmp_path))
+    monkeypatch.delenv("BROKER_URL", raising=False)
+    db.reset_engine()
+    try:
+        with TestClient(create_app()) as client:
+            yield client
+    finally:
+        db.reset_engine()
+
+
+@pytest.mark.pg
+def test_get_survives_the_server_dropping_its_read_connection(pg_client, pg_url):
+    headers = _new_lab_key()
+    shaft = _upload(pg_client, headers)
+    assert pg_client.get(f"/api/v1/shafts/{shaft['id']}", headers=headers).status_code == 200
+    admin = create_engine(make_url(pg_url).set(database="postgres"), isolation_level="AUTOCOMMIT")
+    with admin.connect() as conn:
+        killed = conn.execute(text("SELECT count(pg_terminate_backend(pid)) FROM pg_stat_activity "
+                                   "WHERE datname = :db AND pid <> pg_backend_pid()"),
+                              {"db": make_url(pg_url).database}).scalar_one()
+    admin.dispose()
+    assert killed >= 1
+    r = pg_client.get(f"/api/v1/shafts/{shaft['id']}", headers=headers)
+    assert r.status_code == 200, r.text
+    assert r.json()["id"] == shaft["id"]
