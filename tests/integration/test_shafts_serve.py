@@ -25,13 +25,15 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def test_serve_on_an_empty_data_dir(tmp_path):
+@pytest.mark.parametrize("workers", [None, 2], ids=["one-process", "two-processes"])
+def test_serve_on_an_empty_data_dir(tmp_path, workers):
     port = _free_port()
     env = {k: v for k, v in os.environ.items()
            if k.removeprefix("SHAFTLAB_") not in ("DATABASE_URL", "BROKER_URL", "ADMIN_PASSWORD", "ADMIN_API_KEY")}
     env.update({"DATA_DIR": str(tmp_path / "data"), "EMBEDDED_WORKER": "false", "PYTHONUNBUFFERED": "1"})
     log = (tmp_path / "serve.log").open("w+")
-    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--port", str(port)], cwd=tmp_path, env=env,
+    extra = [] if workers is None else ["--workers", str(workers)]
+    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--port", str(port), *extra], cwd=tmp_path, env=env,
                             stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     base = f"http://127.0.0.1:{port}"
     try:
@@ -52,8 +54,23 @@ def test_serve_on_an_empty_data_dir(tmp_path):
                        data={"name": "Sample", "length_in": "46", "mass_g": "65"})
         assert r.status_code == 201, r.text
         assert r.json()["measurement_count"] == 1
+        # Each connection may land on either process; all of them see the shaft and the key.
+        for _ in range(6):
+            with httpx.Client() as fresh:
+                got = fresh.get(f"{base}/api/v1/shafts/{r.json()['id']}",
+                                headers={"Authorization": f"Bearer {key.group(0)}"})
+            assert got.status_code == 200 and got.json()["name"] == "Sample"
         assert (tmp_path / "data" / "shaftlab.db").is_file()
     finally:
         os.killpg(proc.pid, signal.SIGTERM)
         assert proc.wait(timeout=30) == 0
         log.close()
+
+
+def test_serve_refuses_a_worker_count_out_of_range(tmp_path):
+    env = {**os.environ, "DATA_DIR": str(tmp_path / "data"), "EMBEDDED_WORKER": "false"}
+    env.pop("DATABASE_URL", None)
+    done = subprocess.run([sys.executable, "-m", "app.cli", "serve", "--workers", "0", "--no-migrate"], cwd=tmp_path,
+                          env=env, capture_output=True, text=True, timeout=60)
+    assert done.returncode != 0
+    assert "--workers must be between 1 and 64, got 0" in done.stderr + done.stdout
