@@ -99,33 +99,58 @@ def _queue_sqlite_writers(engine: Engine) -> None:
     in its busy handler (1, 2, 5 ... 100 ms) and retries, so under concurrent uploads a few writers
     keep losing: 4 clients gave a p50 of 18 ms and a p95 of 90 ms. Here a transaction takes the
     lock at its first write statement, the point where SQLite would take its own write lock, and
-    gives it back at commit or rollback (or when its connection returns to the pool), so threads
-    queue instead. Other processes (the worker, more API processes) still meet the busy handler.
+    gives it back once its COMMIT or ROLLBACK has run (or its connection is closed or invalidated),
+    so threads queue instead. Other processes (the worker, more API processes) still meet the busy handler.
     """
     lock = _SQLITE_WRITE_LOCKS[engine] = threading.Lock()
-    key = "shaftlab_holds_write_lock"
+    holding: set[int] = set()  # id() of the DBAPI connection whose transaction holds the lock
 
-    def release(info: dict) -> None:
-        if info.pop(key, False):
-            lock.release()
+    def release(dbapi_conn: sqlite3.Connection) -> None:
+        try:
+            holding.remove(id(dbapi_conn))
+        except KeyError:
+            return
+        lock.release()
 
     @event.listens_for(engine, "before_cursor_execute")
     def _take(conn, _cursor, statement, _params, _context, _executemany):  # noqa: ANN001
-        if key not in conn.info and statement.lstrip()[:7].upper().startswith(_WRITE_VERBS):
+        raw = conn.connection.dbapi_connection
+        if id(raw) not in holding and statement.lstrip()[:7].upper().startswith(_WRITE_VERBS):
             if not lock.acquire(timeout=SQLITE_WRITE_WAIT_S):
                 # What SQLite itself raises when its busy timeout runs out.
                 raise sqlite3.OperationalError(f"database is locked (no turn to write within "
                                                f"{SQLITE_WRITE_WAIT_S:.0f} s)")
-            conn.info[key] = True
+            holding.add(id(raw))
 
-    @event.listens_for(engine, "commit")
-    @event.listens_for(engine, "rollback")
-    def _give_back(conn):  # noqa: ANN001
-        release(conn.info)
+    # Given back after the COMMIT or ROLLBACK itself (the connection events fire before it, and a
+    # writer let in then would meet SQLite's lock and sleep in the busy handler after all). The
+    # pool's reset of a returned connection goes through do_rollback too.
+    dialect = engine.dialect
+    commit, rollback = dialect.do_commit, dialect.do_rollback
+
+    def do_commit(dbapi_conn: sqlite3.Connection) -> None:
+        try:
+            commit(dbapi_conn)
+        finally:
+            release(dbapi_conn)
+
+    def do_rollback(dbapi_conn: sqlite3.Connection) -> None:
+        try:
+            rollback(dbapi_conn)
+        finally:
+            release(dbapi_conn)
+
+    dialect.do_commit = do_commit
+    dialect.do_rollback = do_rollback
 
     @event.listens_for(engine, "checkin")
-    def _give_back_at_checkin(_dbapi_conn, record):  # noqa: ANN001
-        release(record.info)
+    @event.listens_for(engine, "close")
+    def _give_back(dbapi_conn, _record):  # noqa: ANN001
+        release(dbapi_conn)
+
+    @event.listens_for(engine, "invalidate")
+    def _give_back_invalidated(dbapi_conn, _record, _exc):  # noqa: ANN001
+        release(dbapi_conn)
 
 
 T = TypeVar("T")
