@@ -26,7 +26,7 @@ import numpy as np
 from scipy.linalg import eigh, solve
 
 from app.physics import beam
-from app.physics.labtests import LabSuiteConfig, run_lab_suite, run_lab_suite_batch
+from app.physics.labtests import LabSuiteConfig, run_lab_suite, run_lab_suite_batch, run_lab_suite_converged
 from app.physics.profile import STANDARD_POSITIONS_MM, profile_from_points
 
 CLAMP_K = 1e4
@@ -105,15 +105,19 @@ def main():
     print(f"agreement fast vs dense eigh: max relative difference {np.max(np.abs(fast / dense - 1)):.1e}")
 
     # Interleave the two so machine load hits both alike.
-    fast_ms, dense_ms = [], []
+    fast_ms, dense_ms, refined_ms = [], [], []
     for _ in range(5):
         fast_ms.append(median_ms(lambda: run_lab_suite(profile, config), args.repeats // 5))
         dense_ms.append(median_ms(lambda: dense_suite(profile, config), args.repeats // 5))
-    f_ms, d_ms = statistics.median(fast_ms), statistics.median(dense_ms)
+        refined_ms.append(median_ms(lambda: run_lab_suite_converged(profile, config), args.repeats // 5))
+    f_ms, d_ms, r_ms = statistics.median(fast_ms), statistics.median(dense_ms), statistics.median(refined_ms)
+    _, mesh = run_lab_suite_converged(profile, config)
     print(f"single shaft, full suite (8 zonal + buckling + static), median of {args.repeats}:")
     print(f"  shaftlab (banded Cholesky + inverse iteration): {f_ms:7.3f} ms   target < 5 ms")
     print(f"  plain dense scipy.linalg.eigh (all eigenvalues): {d_ms:7.3f} ms")
     print(f"  ratio dense / shaftlab: {d_ms / f_ms:.1f}x")
+    print(f"  with automatic refinement (meshes {mesh.element_mm} mm, change {mesh.rel_change[-1]:.1e}): "
+          f"{r_ms:7.3f} ms, {r_ms / f_ms:.2f}x the fixed mesh")
 
     rng = np.random.default_rng(0)
     profiles = [sample_profile(rng.uniform(0.75, 1.3), rng.uniform(560, 640)) for _ in range(args.batch)]

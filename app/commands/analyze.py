@@ -125,6 +125,7 @@ _OPTION_OF_FIELD = {
     "tip_mass_g": "--tip-mass-g",
     "clamp_stiffness_nm_per_rad": "--clamp-stiffness-nm-per-rad",
     "mapping": "--mapping",
+    "max_element_mm": "--max-element-mm",
 }
 
 
@@ -148,11 +149,16 @@ def register(subparsers) -> None:
     )
     p.add_argument("--mapping", choices=("regions", "linear"), default="regions",
                    help="EI between measurements: Table 3 regions (default) or linear")
+    p.add_argument("--max-element-mm", type=float, default=25.0,
+                   help="largest finite element in mm (default 25, the thesis mesh)")
+    p.add_argument("--fixed-mesh", action="store_true",
+                   help="solve on the --max-element-mm mesh only; by default the mesh is refined until a "
+                        "2x coarser one agrees within 1e-4 on every figure")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.set_defaults(func=run)
 
 
-def _table(result) -> str:
+def _table(result, mesh=None) -> str:
     from app.physics.units import M_PER_IN, MM_PER_IN
 
     lines = []
@@ -181,11 +187,18 @@ def _table(result) -> str:
         f"  furthest from chord  {s.max_deflection_from_tip_m * 1e3:10.1f} mm from tip "
         f"({s.max_deflection_from_tip_m / M_PER_IN:.2f} in), offset {s.max_chord_offset_m * 1e3:.2f} mm",
     ]
+    if mesh is not None:
+        sizes = " -> ".join(f"{h:g}" for h in mesh.element_mm)
+        change = f"{mesh.rel_change[-1]:.1e}" if mesh.rel_change else "n/a"
+        verdict = "converged" if mesh.converged else f"NOT converged (rtol {mesh.rtol:g})"
+        lines += ["", f"Mesh: elements {sizes} mm; last change {change}; {verdict}"]
+    else:
+        lines += ["", f"Mesh: fixed, elements up to {result.config.max_element_mm:g} mm"]
     return "\n".join(lines)
 
 
 def run(args: argparse.Namespace) -> int:
-    from app.physics.labtests import LabSuiteConfig, run_lab_suite
+    from app.physics.labtests import LabSuiteConfig, run_lab_suite, run_lab_suite_converged
     from app.physics.profile import ProfileError
 
     try:
@@ -193,14 +206,21 @@ def run(args: argparse.Namespace) -> int:
     except ProfileArgsError as exc:
         return fail(str(exc))
     try:
-        config = LabSuiteConfig(tip_mass_g=args.tip_mass_g, clamp_stiffness_nm_per_rad=args.clamp_stiffness_nm_per_rad)
-        result = run_lab_suite(profile, config)
+        config = LabSuiteConfig(tip_mass_g=args.tip_mass_g, clamp_stiffness_nm_per_rad=args.clamp_stiffness_nm_per_rad,
+                                max_element_mm=args.max_element_mm)
+        if args.fixed_mesh:
+            result, mesh = run_lab_suite(profile, config), None
+        else:
+            result, mesh = run_lab_suite_converged(profile, config)
     except ProfileError as exc:
         if exc.field == "position_mm" and exc.row is None:
             return fail(f"{args.profile}: {exc.reason}")
         return fail(f"{_OPTION_OF_FIELD.get(exc.field, exc.field)}: {exc.reason}")
     if args.json:
-        print_json(result.to_dict())
+        out = result.to_dict()
+        if mesh is not None:
+            out["mesh"] = mesh.to_dict()
+        print_json(out)
     else:
-        print(_table(result))
+        print(_table(result, mesh))
     return 0

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 import numpy as np
@@ -560,6 +560,110 @@ def run_lab_suite(profile: EIProfile, config: LabSuiteConfig | None = None) -> L
     """Run the whole lab suite on one shaft: zonal (rigid, and spring if configured),
     buckling and static.  See :func:`run_lab_suite_batch`."""
     return run_lab_suite_batch([profile], config)[0]
+
+
+# Cubic Hermite elements: frequencies and loads converge as h^4, so halving the element size
+# cuts their error about 16-fold and the change between two meshes overstates the finer one's error.
+DEFAULT_CONVERGENCE_RTOL = 1e-4
+DEFAULT_MIN_ELEMENT_MM = 3.0
+
+
+@dataclass(frozen=True)
+class MeshConvergence:
+    """How :func:`run_lab_suite_converged` settled on its mesh.
+
+    Attributes
+    ----------
+    element_mm : tuple of float
+        Largest element size of each mesh solved, coarse to fine (mm); the result is the last.
+    rel_change : tuple of float
+        Largest relative change of any reported figure between each mesh and the one before it
+        (positions relative to the test length), one fewer than ``element_mm``.
+    converged : bool
+        Whether the last change is within ``rtol``.
+    rtol : float
+    """
+
+    element_mm: tuple
+    rel_change: tuple
+    converged: bool
+    rtol: float
+
+    def to_dict(self) -> dict:
+        return {"element_mm": [float(h) for h in self.element_mm],
+                "rel_change": [float(c) for c in self.rel_change],
+                "converged": bool(self.converged), "rtol": float(self.rtol)}
+
+
+def _figures(result: LabSuiteResult) -> tuple[np.ndarray, np.ndarray]:
+    """A suite's reported numbers: magnitudes (compared relatively) and peak positions as
+    fractions of their test length (compared absolutely: a fraction near 0 has no relative error)."""
+    b, st = result.buckling, result.static
+    magnitudes = [z.frequency_hz for z in result.zonal + (result.zonal_spring or [])]
+    magnitudes += [b.critical_load_n, st.tip_deflection_m, st.max_chord_offset_m]
+    fractions = [b.max_deflection_from_tip_m / b.length_m, st.max_deflection_from_tip_m / st.length_m]
+    return np.array(magnitudes), np.array(fractions)
+
+
+def _mesh_nodes(result: LabSuiteResult) -> tuple[int, int, int]:
+    return (len(result.zonal[0].mode_shape.x_m), len(result.buckling.mode_shape.x_m), len(result.static.x_m))
+
+
+def _rel_change(coarse: LabSuiteResult, fine: LabSuiteResult) -> float:
+    (mc, fc), (mf, ff) = _figures(coarse), _figures(fine)
+    return float(max(np.max(np.abs(mc - mf) / np.abs(mf)), np.max(np.abs(fc - ff))))
+
+
+def run_lab_suite_converged(profile: EIProfile, config: LabSuiteConfig | None = None, *,
+                            rtol: float = DEFAULT_CONVERGENCE_RTOL,
+                            min_element_mm: float = DEFAULT_MIN_ELEMENT_MM) -> tuple[LabSuiteResult, MeshConvergence]:
+    """The lab suite on meshes refined until two successive ones agree within ``rtol``.
+
+    Starts from elements twice ``config.max_element_mm`` and halves the element size; stops when
+    every reported figure (frequencies, critical load, deflections, and peak positions as a
+    fraction of the test length) changes by at most ``rtol`` relative, or when the next mesh would
+    go below ``min_element_mm``. Element edges always include the profile's region edges
+    (:func:`app.physics.beam.mesh_nodes`). The default 25 mm mesh usually passes at the first
+    comparison (50 mm against 25 mm), so this costs about 1.5 suites.
+
+    Parameters
+    ----------
+    profile : EIProfile
+    config : LabSuiteConfig, optional
+        ``max_element_mm`` is the finest size tried first (after the 2x coarser check).
+    rtol : float
+        Largest accepted relative change between the last two meshes, > 0.
+    min_element_mm : float
+        Smallest element size to try (mm), > 0.
+
+    Returns
+    -------
+    result : LabSuiteResult
+        On the finest mesh solved; its ``config.max_element_mm`` says which. (If no finer mesh than
+        the first exists above ``min_element_mm``, the first, with ``converged`` False.)
+    convergence : MeshConvergence
+    """
+    config = config or LabSuiteConfig()
+    _positive(rtol, "rtol")
+    _positive(min_element_mm, "min_element_mm")
+    sizes = [2.0 * config.max_element_mm]
+    results = [run_lab_suite(profile, replace(config, max_element_mm=sizes[0]))]
+    changes: list[float] = []
+    h = config.max_element_mm
+    while h >= min_element_mm:
+        fine = run_lab_suite(profile, replace(config, max_element_mm=h))
+        # Where the region edges are closer than h, halving h can leave the mesh as it was: that
+        # is no evidence of convergence, so keep halving until the mesh changes.
+        if _mesh_nodes(fine) != _mesh_nodes(results[-1]):
+            sizes.append(h)
+            results.append(fine)
+            changes.append(_rel_change(results[-2], fine))
+            if changes[-1] <= rtol:
+                break
+        h /= 2.0
+    if not changes:  # no finer mesh above min_element_mm: nothing was compared
+        return results[0], MeshConvergence(tuple(sizes), (), False, float(rtol))
+    return results[-1], MeshConvergence(tuple(sizes), tuple(changes), changes[-1] <= rtol, float(rtol))
 
 
 def zonal_frequencies(

@@ -121,3 +121,23 @@ def test_entry_point_runs_as_a_process():
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert len(json.loads(proc.stdout)["zonal"]) == 4
+
+
+def test_mesh_is_refined_by_default_and_fixed_on_request(capsys):
+    _, out, _ = run(capsys, SAMPLE, "--json")
+    refined = json.loads(out)
+    assert refined["mesh"]["converged"] and refined["mesh"]["element_mm"] == [50.0, 25.0]
+    assert refined["mesh"]["rel_change"][0] <= refined["mesh"]["rtol"] == 1e-4
+    _, out, _ = run(capsys, SAMPLE, "--json", "--fixed-mesh", "--max-element-mm", "200")
+    fixed = json.loads(out)
+    assert "mesh" not in fixed and fixed["config"]["max_element_mm"] == 200.0
+    _, out, _ = run(capsys, SAMPLE, "--json", "--max-element-mm", "200")
+    coarse_start = json.loads(out)
+    assert coarse_start["mesh"]["converged"] and coarse_start["config"]["max_element_mm"] < 200.0
+    # Refined from a coarse start, the figures land where the default mesh puts them.
+    for a, b in zip(coarse_start["zonal"], refined["zonal"], strict=True):
+        assert a["frequency_hz"] == pytest.approx(b["frequency_hz"], rel=1e-4)
+    code, _, err = run(capsys, SAMPLE, "--max-element-mm", "0")
+    assert code != 0 and err.count("\n") == 1 and "--max-element-mm" in err
+    _, out, _ = run(capsys, SAMPLE)
+    assert "Mesh: elements 50 -> 25 mm" in out and "converged" in out

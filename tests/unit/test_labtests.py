@@ -351,3 +351,59 @@ def test_zonal_frequencies_argument_errors_name_the_argument():
     with pytest.raises(LabConfigError) as e:
         static_kickpoint(tapered(), load_n=0.0)
     assert e.value.field == "static_load_n"
+
+
+# ---------------------------------------------------------------- automatic mesh refinement
+
+
+def test_refinement_stops_at_the_default_mesh_when_a_coarser_one_agrees():
+    from app.physics.labtests import run_lab_suite_converged
+
+    shaft = tapered(balance_point_mm=700.0)
+    result, mesh = run_lab_suite_converged(shaft)
+    assert mesh.element_mm == (50.0, 25.0) and mesh.converged and mesh.rel_change[0] < 1e-4
+    fixed = run_lab_suite(shaft)
+    assert [z.frequency_hz for z in result.zonal] == [z.frequency_hz for z in fixed.zonal]
+    fine = run_lab_suite(shaft, LabSuiteConfig(max_element_mm=6.25))
+    for got, ref in zip(result.zonal, fine.zonal, strict=True):
+        assert got.frequency_hz == pytest.approx(ref.frequency_hz, rel=1e-5)
+    assert result.buckling.critical_load_n == pytest.approx(fine.buckling.critical_load_n, rel=1e-5)
+
+
+def test_refinement_halves_the_elements_until_two_meshes_agree():
+    from app.physics.labtests import run_lab_suite_converged
+
+    result, mesh = run_lab_suite_converged(tapered(balance_point_mm=700.0), rtol=1e-6)
+    assert mesh.element_mm == (50.0, 25.0, 12.5)
+    assert mesh.rel_change[0] > 1e-6 >= mesh.rel_change[1] and mesh.converged
+    assert result.config.max_element_mm == 12.5
+
+
+def test_refinement_skips_sizes_that_leave_the_mesh_unchanged():
+    """Above the region widths, the region edges are the mesh: 400 and 200 mm give the same
+    nodes, and comparing them would prove nothing."""
+    from app.physics.labtests import run_lab_suite_converged
+
+    result, mesh = run_lab_suite_converged(uniform(), LabSuiteConfig(max_element_mm=400.0))
+    assert mesh.element_mm[0] == 800.0 and len(mesh.element_mm) == len(mesh.rel_change) + 1
+    assert all(c > 0 for c in mesh.rel_change)
+    assert result.config.max_element_mm < 400.0 and mesh.converged
+    assert result.buckling.critical_load_n == pytest.approx(444.126, rel=1e-4)
+
+
+def test_refinement_reports_when_it_runs_out_of_sizes():
+    from app.physics.labtests import run_lab_suite_converged
+
+    _result, mesh = run_lab_suite_converged(tapered(), rtol=1e-12, min_element_mm=10.0)
+    assert mesh.element_mm == (50.0, 25.0, 12.5) and not mesh.converged
+    assert mesh.to_dict()["converged"] is False
+
+
+@pytest.mark.parametrize("kwargs, field_name", [({"rtol": 0.0}, "rtol"), ({"rtol": float("nan")}, "rtol"),
+                                                ({"min_element_mm": -1.0}, "min_element_mm")])
+def test_refinement_settings_are_validated(kwargs, field_name):
+    from app.physics.labtests import run_lab_suite_converged
+
+    with pytest.raises(LabConfigError) as err:
+        run_lab_suite_converged(tapered(), **kwargs)
+    assert err.value.field == field_name
