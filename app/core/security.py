@@ -165,12 +165,13 @@ def _forbidden(detail: str) -> HTTPException:
     return HTTPException(status.HTTP_403_FORBIDDEN, detail=detail)
 
 
-# Verified keys, per process: sha256 digest -> (time.monotonic() deadline, principal). Only keys
+# Verified keys, per process: sha256 digest -> (_clock() deadline, principal). Only keys
 # that passed are kept, so a revoked or unknown key is looked up every time; a revocation made in
 # this process forgets the key at once (forget_api_key), one made in another process is seen here
 # within Settings.api_key_cache_s.
 _verified_keys: dict[str, tuple[float, Principal]] = {}
 VERIFIED_KEYS_MAX = 4096
+_clock = time.monotonic  # the cache's clock; tests move it
 
 _K = ApiKey.__table__.c
 _KEY_BY_PREFIX = select(_K.id, _K.lab_id, _K.key_hash, _K.role, _K.scopes, _K.created_by_user_id,
@@ -211,7 +212,7 @@ async def principal_from_api_key(token: str) -> Principal:
     # A dict lookup by digest is not constant-time, but the digest of a 256-bit random secret
     # leaks nothing an attacker can steer; the row comparison below is constant-time.
     cached = _verified_keys.get(digest)
-    if cached is not None and cached[0] > time.monotonic():
+    if cached is not None and cached[0] > _clock():
         return cached[1]
 
     def lookup(conn: Connection) -> Any:
@@ -236,7 +237,7 @@ async def principal_from_api_key(token: str) -> Principal:
     if ttl_s > 0:
         if len(_verified_keys) >= VERIFIED_KEYS_MAX:
             _verified_keys.clear()
-        _verified_keys[digest] = (time.monotonic() + ttl_s, principal)
+        _verified_keys[digest] = (_clock() + ttl_s, principal)
     return principal
 
 

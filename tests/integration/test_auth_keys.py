@@ -143,19 +143,23 @@ def test_revoked_key_gets_401(mini):
         assert r.headers["WWW-Authenticate"] == "Bearer"
 
 
+def _revoke_as_another_process_would(key_id: int) -> None:
+    from sqlalchemy import update
+
+    with session_scope() as s:
+        s.execute(update(ApiKey).where(ApiKey.id == key_id).values(revoked_at=security.utcnow()))
+
+
 def test_a_key_revoked_by_another_process_stops_working_within_the_cache_time(mini, monkeypatch):
     """Revocation written straight to the table, as another API process would, bypasses this
     process's cache of verified keys: honoured once the cache time has passed, at once with 0."""
-    from sqlalchemy import update
-
     now = {"t": 1000.0}
-    monkeypatch.setattr(security.time, "monotonic", lambda: now["t"])
+    monkeypatch.setattr(security, "_clock", lambda: now["t"])
     monkeypatch.setenv("API_KEY_CACHE_S", "10")
     security.get_settings.cache_clear()
     _, key_id, plaintext = make_lab_key("lab-a")
     assert mini.get("/read", headers=bearer(plaintext)).status_code == 200
-    with session_scope() as s:
-        s.execute(update(ApiKey).where(ApiKey.id == key_id).values(revoked_at=security.utcnow()))
+    _revoke_as_another_process_would(key_id)
     now["t"] += 9.0
     assert mini.get("/read", headers=bearer(plaintext)).status_code == 200
     now["t"] += 1.5
@@ -166,8 +170,7 @@ def test_a_key_revoked_by_another_process_stops_working_within_the_cache_time(mi
     security.get_settings.cache_clear()
     _, key_id, plaintext = make_lab_key("lab-b")
     assert mini.get("/read", headers=bearer(plaintext)).status_code == 200
-    with session_scope() as s:
-        s.execute(update(ApiKey).where(ApiKey.id == key_id).values(revoked_at=security.utcnow()))
+    _revoke_as_another_process_would(key_id)
     assert mini.get("/read", headers=bearer(plaintext)).status_code == 401
     security.get_settings.cache_clear()
 
