@@ -79,6 +79,7 @@ class SwingIn(_Strict):
     head: HeadIn = Field(default_factory=HeadIn)
     air: AirIn = Field(default_factory=AirIn)
     include_history: bool = False
+    include_trajectory: bool = Field(default=False, description="Add flight.trajectory, as the flight route gives it")
 
     @model_validator(mode="after")
     def _one_source(self):

@@ -106,7 +106,10 @@ def _profile(session: Session, lab_id: int, body: SwingIn):
 
 
 def swing(session: Session, lab_id: int, body: SwingIn) -> dict:
-    """Tune the robot to the head speed for this shaft, swing once, impact, fly."""
+    """Tune the robot to the head speed for this shaft, swing once, impact, fly.
+
+    ``flight.trajectory`` (yd, s; the flight route's shape) only with ``include_trajectory``.
+    """
     profile = _profile(session, lab_id, body)
     try:
         head = _head(body.head)
@@ -119,7 +122,8 @@ def swing(session: Session, lab_id: int, body: SwingIn) -> dict:
         shot = simulate_shot(profile, tuned, head, air=_air(body.air), options=options)
     except PhysicsInputError as exc:
         raise InputError(_loc(exc.field), exc.reason) from None
-    d = shot.to_dict(include_history=body.include_history, include_trajectory=False)
+    # The trajectory is of the same flight as the numbers, so its last point is the carry.
+    d = shot.to_dict(include_history=body.include_history, include_trajectory=body.include_trajectory)
     d["swing"] = tuned.to_dict()
     d["head"] = head.name
     d["shaft_id"] = body.shaft_id

@@ -8,22 +8,52 @@ from tests.browser.seed import create_shaft
 
 pytestmark = pytest.mark.browser
 
+SIMULATIONS = "/api/v1/simulations/"
+
+
+def _record_simulation_calls(page) -> list[tuple[str, dict | None]]:
+    """Every request the page makes to /api/v1/simulations/*: (route, JSON body)."""
+    calls: list[tuple[str, dict | None]] = []
+
+    def on_request(request):
+        if SIMULATIONS in request.url:
+            calls.append((request.url.split(SIMULATIONS, 1)[1].split("?")[0], request.post_data_json))
+
+    page.on("request", on_request)
+    return calls
+
+
+def _run_and_wait(page, n_traces: int) -> None:
+    page.click("#swing-run")
+    page.wait_for_selector("#swing-trajectory-chart[data-rendered], #swing-results .error-panel", timeout=120_000)
+    errors = page.locator("#swing-results .error-panel")
+    assert errors.count() == 0, errors.first.inner_text()
+    page.wait_for_function(f"document.querySelector('#swing-trajectory-chart')?.data?.length === {n_traces}")
+
+
+def _first_number(page, row_id: str) -> float:
+    return float(page.locator(f"#{row_id} td").first.inner_text().split()[0].replace(",", ""))
+
 
 def test_swing_two_shafts_shows_traces_numbers_and_trajectory(page, live_server, shot):
     with live_server.api() as api:
         stiff = create_shaft(api, "Swing stiff", "sample_profile.csv", flex="X")
         soft = create_shaft(api, "Swing soft", "sample_profile_soft.csv", flex="R")
+    calls = _record_simulation_calls(page)
     page.goto(f"/#/swing?shaft={stiff['id']}")
     page.wait_for_selector(f"#swing-shaft-b option[value='{soft['id']}']", state="attached")
     page.select_option("#swing-shaft-a", str(stiff["id"]))
     page.select_option("#swing-shaft-b", str(soft["id"]))
     page.fill("#swing-head-speed", "100")
+    # The extra conditions start collapsed, holding the API's defaults.
+    assert page.locator("#swing-conditions").get_attribute("open") is None
+    defaults = {"#swing-impact_height_mm": "0", "#swing-impact_toe_mm": "0", "#swing-air-temperature_c": "15",
+                "#swing-air-altitude_m": "0", "#swing-air-relative_humidity_pct": "0", "#swing-air-wind_mph": "0.0",
+                "#swing-air-wind_toward_deg": "0"}
+    assert {sel: page.input_value(sel) for sel in defaults} == defaults
+    assert page.input_value("#swing-drive") == "prescribed"
     shot(page, "swing-form")
-    page.click("#swing-run")
-    page.wait_for_selector("#swing-trajectory-chart[data-rendered], #swing-results .error-panel", timeout=120_000)
-    errors = page.locator("#swing-results .error-panel")
-    assert errors.count() == 0, errors.first.inner_text()
-    page.wait_for_function("document.querySelector('#swing-trajectory-chart')?.data?.length === 2")
+    _run_and_wait(page, 2)
     traj = page.evaluate("""document.querySelector('#swing-trajectory-chart').data.map(
         t => ({type: t.type, n: t.x.length, maxZ: Math.max(...t.z), maxX: Math.max(...t.x),
                landing: Math.hypot(t.x[t.x.length - 1], t.y[t.y.length - 1])}))""")
@@ -33,11 +63,67 @@ def test_swing_two_shafts_shows_traces_numbers_and_trajectory(page, live_server,
     assert any("lead (+) / lag" in n for n in deflection) and any("toe-down" in n for n in deflection)
     carry_cells = page.locator("#swing-carry td").all_inner_texts()
     assert all(c.endswith(" yd") for c in carry_cells[:2])
-    # The 3D path flies the swing's own launch: it lands where the swing's carry says.
+    # The 3D path is the swing's own flight: it lands at the carry shown (rounded to 0.1 yd).
     for cell, t in zip(carry_cells[:2], traj, strict=True):
-        assert t["landing"] == pytest.approx(float(cell.split()[0]), abs=0.5)
+        assert t["landing"] == pytest.approx(float(cell.split()[0]), abs=0.051)
     head_speeds = page.locator("#swing-head-speed td").all_inner_texts()
     assert [float(v.split()[0]) for v in head_speeds[:2]] == pytest.approx([100.0, 100.0], abs=0.5)
     assert "°" in page.inner_text("#swing-land-angle")
+    # One swing per shaft, each asking for its trajectory; no second flight call.
+    assert [route for route, _ in calls] == ["swing", "swing"]
+    assert all(body["include_trajectory"] is True for _, body in calls)
     shot(page, "swing", full_page=True)
+
+    # Off-centre strike into a headwind, stiff shaft alone: the numbers move against the defaults.
+    default_carry_yd = float(carry_cells[0].split()[0])
+    default_spin_rpm = _first_number(page, "swing-spin")
+    page.select_option("#swing-shaft-b", "")
+    page.click("#swing-conditions > summary")
+    page.fill("#swing-impact_height_mm", "5")
+    page.fill("#swing-air-wind_mph", "15")
+    page.fill("#swing-air-wind_toward_deg", "180")
+    assert "3 changed" in page.inner_text("#swing-conditions-changed")
+    _run_and_wait(page, 1)
+    body = calls[-1][1]
+    assert body["impact_height_mm"] == 5 and body["air"]["wind_mph"] == pytest.approx(15.0)
+    assert body["air"]["wind_toward_deg"] == 180 and body["air"]["temperature_c"] == 15
+    assert [route for route, _ in calls] == ["swing"] * 3
+    carry_yd = _first_number(page, "swing-carry")
+    spin_rpm = _first_number(page, "swing-spin")
+    assert carry_yd < default_carry_yd - 5  # 15 mph into the face
+    assert spin_rpm < default_spin_rpm - 100  # struck nearer the head's CG: less backspin
+    shot(page, "swing-conditions", full_page=True)
+    assert not page.js_errors
+
+
+def test_swing_conditions_errors_show_beside_the_field(page, live_server, shot):
+    with live_server.api() as api:
+        shaft = create_shaft(api, "Swing conditions", "sample_profile.csv")
+    calls = _record_simulation_calls(page)
+    page.goto(f"/#/swing?shaft={shaft['id']}")
+    page.wait_for_selector(f"#swing-shaft-a option[value='{shaft['id']}']", state="attached")
+    page.select_option("#swing-shaft-a", str(shaft["id"]))
+    page.click("#swing-conditions > summary")
+    # Not a number: caught on the page, marked beside the input, nothing sent.
+    page.fill("#swing-air-altitude_m", "high")
+    page.click("#swing-run")
+    assert "not a number" in page.inner_text("#swing-error-air-altitude_m")
+    assert page.get_attribute("#swing-air-altitude_m", "aria-invalid") == "true"
+    assert calls == []
+    # Out of range: the API's 422 names air.wind_mph, and the page puts it beside the wind input.
+    page.fill("#swing-air-altitude_m", "0")
+    page.fill("#swing-air-wind_mph", "100")
+    page.click("#swing-run")
+    page.wait_for_selector("#swing-server-error", timeout=60_000)
+    assert page.get_attribute("#swing-air-altitude_m", "aria-invalid") is None
+    assert page.inner_text("#swing-error-air-altitude_m") == ""
+    wind_error = page.inner_text("#swing-error-air-wind_mph")
+    assert "air.wind_mph" in wind_error and "60" in wind_error
+    assert page.get_attribute("#swing-air-wind_mph", "aria-invalid") == "true"
+    assert "marked beside the fields" in page.inner_text("#swing-server-error")
+    assert [route for route, _ in calls] == ["swing"] and calls[0][1]["air"]["wind_mph"] == pytest.approx(100.0)
+    # The error is visible: the section it sits in is open.
+    assert page.locator("#swing-conditions").get_attribute("open") is not None
+    assert page.locator("#swing-error-air-wind_mph").is_visible()
+    shot(page, "swing-field-error")
     assert not page.js_errors

@@ -1,7 +1,8 @@
 // Swing: one swing (head speed and head properties) with one shaft, or two shafts in the same
 // swing.  Shows the shaft's deflection through the downswing (lead/lag and toe-down against
 // time, as a strain-gauge trace reads), the impact numbers, and the 3D ball flight with carry,
-// apex and landing angle.  Calls POST /api/v1/simulations/swing once per shaft.
+// apex and landing angle.  Calls POST /api/v1/simulations/swing once per shaft, with
+// include_trajectory, so the 3D path is the swing's own flight.
 
 import { shafts as shaftsApi, simulations } from "../api.js";
 import { PALETTE, plot } from "../charts.js";
@@ -16,6 +17,32 @@ const OPTIONAL_FIELDS = [
   { name: "mass_g", label: "Head mass (g)", hint: "blank: the preset's", min: 100, max: 400 },
   { name: "cor", label: "COR", hint: "blank: the preset's, at most 0.83", min: 0, max: 0.83 },
 ];
+
+// "More conditions": the rest of SwingIn, pre-filled with the API's defaults.  Ranges are left
+// to the API, whose 422 names the field; its message is shown beside the input.
+const DRIVES = [["prescribed", "Prescribed (default)"], ["moments", "Joint moments (thesis)"]];
+const CONDITION_FIELDS = [
+  { path: "impact_height_mm", label: () => "Impact height (mm)", hint: "from the face centre, + up", value: 0 },
+  { path: "impact_toe_mm", label: () => "Impact toward the toe (mm)", hint: "from the face centre, − heel", value: 0 },
+  { path: "air.temperature_c", label: () => "Air temperature (°C)", value: 15 },
+  { path: "air.altitude_m", label: () => "Altitude (m)", hint: "sets the air pressure", value: 0 },
+  { path: "air.relative_humidity_pct", label: () => "Relative humidity (%)", value: 0 },
+  { path: "air.wind_mph", label: () => `Wind speed (${unit("speed")})`, quantity: "speed", apiUnit: "mph", value: 0 },
+  { path: "air.wind_toward_deg", label: () => "Wind blowing toward (°)", hint: "0 helping, 180 into the face, + to the right", value: 0 },
+];
+
+/** The value a condition field starts with, in the units shown (speed follows the toggle). */
+function conditionDefault(f) {
+  return f.quantity ? fmt(f.quantity, fromApi[f.apiUnit](f.value), { withUnit: false, digits: 1 }) : String(f.value);
+}
+
+/** Set body["air"]["wind_mph"] from the path "air.wind_mph". */
+function setPath(body, path, value) {
+  const keys = path.split(".");
+  let at = body;
+  for (const key of keys.slice(0, -1)) at = at[key] ??= {};
+  at[keys[keys.length - 1]] = value;
+}
 
 /** A series from the result in metres, whatever unit its name carries (_m, _mm, _in). */
 export function seriesM(obj, base) {
@@ -99,7 +126,7 @@ const NUMBER_ROWS = [
   { label: "Toe-down at impact", get: (r) => r.impact?.toe_down_deflection_mm, api: "mm", q: "deflection" },
   { label: "Ball speed", get: (r) => pick(r, ["launch", "ball_speed_mph"], ["impact", "ball_speed_mph"]), api: "mph", q: "speed", id: "ball-speed" },
   { label: "Launch angle", get: (r) => pick(r, ["launch", "launch_deg"], ["impact", "launch_deg"]), q: "angle" },
-  { label: "Spin", get: (r) => pick(r, ["launch", "spin_rpm"], ["impact", "spin_rpm"]), plain: "rpm" },
+  { label: "Spin", get: (r) => pick(r, ["launch", "spin_rpm"], ["impact", "spin_rpm"]), plain: "rpm", id: "spin" },
   { label: "Spin axis", get: (r) => pick(r, ["launch", "spin_axis_deg"], ["impact", "spin_axis_deg"]), q: "angle" },
   { label: "Carry", get: (r) => r.flight?.carry_yd, api: "yd", q: "distance", id: "carry" },
   { label: "Apex", get: (r) => r.flight?.apex_yd, api: "yd", q: "distance", id: "apex" },
@@ -153,72 +180,125 @@ export function render(container) {
   const torque = h("input", { id: "swing-torque", inputmode: "decimal", placeholder: "the shaft's, else 4" });
   const headKind = h("select", { id: "swing-head-kind" }, HEAD_KINDS.map(([v, label]) => h("option", { value: v }, label)));
   const optional = Object.fromEntries(OPTIONAL_FIELDS.map((f) => [f.name, h("input", { id: `swing-head-${f.name}`, inputmode: "decimal", placeholder: f.hint })]));
+  const drive = h("select", { id: "swing-drive" }, DRIVES.map(([v, label]) => h("option", { value: v }, label)));
+  const conditionInputs = Object.fromEntries(CONDITION_FIELDS.map((f) => [f.path,
+    h("input", { id: `swing-${f.path.replace(".", "-")}`, inputmode: "decimal", value: conditionDefault(f) })]));
+  const changedNote = h("span", { class: "muted", id: "swing-conditions-changed" });
   const message = h("div", { id: "swing-message", "aria-live": "polite" });
   const results = h("div", { id: "swing-results" });
   const run = h("button", { type: "submit", class: "primary", id: "swing-run" }, "Run the swing");
+
+  // API field path (as FastAPI's loc names it) -> its input and the error span beside it.
+  const fields = {};
+  function field(label, input, path, hint) {
+    const error = h("span", { class: "field-error", id: `swing-error-${path.replace(".", "-")}` });
+    input.setAttribute("aria-describedby", error.id);
+    fields[path] = { input, error };
+    return h("label", { class: "field" }, label, input, hint ? h("span", { class: "hint" }, hint) : null, error);
+  }
+
+  const conditions = h("details", { class: "conditions", id: "swing-conditions" },
+    h("summary", {}, "More conditions ", h("span", { class: "muted" }, "(impact location, drive, air)"), " ", changedNote),
+    h("div", { class: "form-grid" },
+      CONDITION_FIELDS.slice(0, 2).map((f) => field(f.label(), conditionInputs[f.path], f.path, f.hint)),
+      field("Drive", drive, "drive")),
+    h("div", { class: "form-grid" },
+      CONDITION_FIELDS.slice(2).map((f) => field(f.label(), conditionInputs[f.path], f.path, f.hint))));
   const form = h("form", { class: "panel", id: "swing-form", novalidate: true },
     h("div", { class: "form-grid" },
       h("label", { class: "field" }, "Shaft", shaftA),
       h("label", { class: "field" }, "Compare with (same swing)", shaftB),
-      h("label", { class: "field" }, `Head speed at impact (${unit("speed")})`, speed),
-      h("label", { class: "field" }, "Downswing time (s)", tempo),
-      h("label", { class: "field" }, "Shaft torque (°)", torque)),
+      field(`Head speed at impact (${unit("speed")})`, speed, "head_speed_mph"),
+      field("Downswing time (s)", tempo, "tempo_s"),
+      field("Shaft torque (°)", torque, "torque_deg")),
     h("h2", {}, "Club head"),
     h("div", { class: "form-grid" },
-      h("label", { class: "field" }, "Head", headKind),
-      OPTIONAL_FIELDS.map((f) => h("label", { class: "field" }, f.label, optional[f.name]))),
+      field("Head", headKind, "head.kind"),
+      OPTIONAL_FIELDS.map((f) => field(f.label, optional[f.name], `head.${f.name}`))),
+    conditions,
     message, h("div", { class: "actions" }, run));
   replaceChildren(container, h("h1", {}, "Swing"), form, results);
+
+  // A collapsed section must not hide that the swing is not the default one.
+  function noteChanges() {
+    const changed = CONDITION_FIELDS.filter((f) => Number(conditionInputs[f.path].value.trim().replace(",", ".")) !== Number(conditionDefault(f))).length
+      + (drive.value === DRIVES[0][0] ? 0 : 1);
+    changedNote.textContent = changed ? `— ${changed} changed from the defaults` : "";
+  }
+  conditions.addEventListener("input", noteChanges);
+  conditions.addEventListener("change", noteChanges);
 
   let shafts = [];
   Promise.all([shaftOptions(shaftA, query.shaft), shaftOptions(shaftB, query.compare)])
     .then(([items]) => { shafts = items; })
     .catch((err) => replaceChildren(message, errorPanel(err)));
 
-  function number(input, label, problems, { optional: canBeBlank = false, min = -Infinity, max = Infinity } = {}) {
+  function clearFieldErrors() {
+    for (const { input, error } of Object.values(fields)) {
+      error.textContent = "";
+      input.removeAttribute("aria-invalid");
+    }
+  }
+
+  /** Mark one field; false when the page has no input for that path. */
+  function showFieldError(path, text) {
+    const f = fields[path];
+    if (!f) return false;
+    f.error.textContent = f.error.textContent ? `${f.error.textContent}; ${text}` : text;
+    f.input.setAttribute("aria-invalid", "true");
+    if (conditions.contains(f.input)) conditions.open = true;
+    return true;
+  }
+
+  function number(input, label, problems, { optional: canBeBlank = false, min = -Infinity, max = Infinity, path } = {}) {
     const text = input.value.trim().replace(",", ".");
     if (!text && canBeBlank) return undefined;
     const v = Number(text);
-    if (!text || !Number.isFinite(v)) problems.push(`${label} "${input.value}" is not a number`);
-    else if (v < min || v > max) problems.push(`${label} must be between ${min} and ${max}`);
+    let problem = null;
+    if (!text || !Number.isFinite(v)) problem = `${label} "${input.value}" is not a number`;
+    else if (v < min || v > max) problem = `${label} must be between ${min} and ${max}`;
+    if (problem) {
+      problems.push(problem);
+      if (path) showFieldError(path, problem);
+    }
     return v;
   }
 
   function readForm() {
     const problems = [];
     if (!shaftA.value) problems.push("choose a shaft");
-    const speedShown = number(speed, "head speed", problems);
+    const speedShown = number(speed, "head speed", problems, { path: "head_speed_mph" });
     const headSpeedMph = toSI("speed", speedShown) / fromApi.mph(1);
     if (Number.isFinite(headSpeedMph) && (headSpeedMph < 60 || headSpeedMph > 140)) {
-      problems.push(`head speed must be between ${fmt("speed", fromApi.mph(60))} and ${fmt("speed", fromApi.mph(140))}`);
+      const problem = `head speed must be between ${fmt("speed", fromApi.mph(60))} and ${fmt("speed", fromApi.mph(140))}`;
+      problems.push(problem);
+      showFieldError("head_speed_mph", problem);
     }
     const head = { kind: headKind.value };
     for (const f of OPTIONAL_FIELDS) {
-      const v = number(optional[f.name], f.label.toLowerCase(), problems, { optional: true, min: f.min, max: f.max });
+      const v = number(optional[f.name], f.label.toLowerCase(), problems, { optional: true, min: f.min, max: f.max, path: `head.${f.name}` });
       if (v !== undefined) head[f.name] = v;
     }
-    const body = { head_speed_mph: headSpeedMph, tempo_s: number(tempo, "downswing time", problems, { min: 0.1, max: 1 }), head,
-      include_history: true };
-    const torqueDeg = number(torque, "torque", problems, { optional: true, min: 0.5, max: 15 });
+    const body = { head_speed_mph: headSpeedMph, tempo_s: number(tempo, "downswing time", problems, { min: 0.1, max: 1, path: "tempo_s" }), head,
+      drive: drive.value, include_history: true, include_trajectory: true };
+    for (const f of CONDITION_FIELDS) {
+      const shown = number(conditionInputs[f.path], f.label().replace(/ \(.*\)$/, "").toLowerCase(), problems, { path: f.path });
+      setPath(body, f.path, f.quantity ? toSI(f.quantity, shown) / fromApi[f.apiUnit](1) : shown);
+    }
+    const torqueDeg = number(torque, "torque", problems, { optional: true, min: 0.5, max: 15, path: "torque_deg" });
     return { problems, body, torqueDeg };
   }
 
-  // The swing answer carries the launch but not the trajectory points, so the same launch is
-  // flown once more through /simulations/flight for the 3D chart (same air, same coefficients).
-  async function swingWithTrajectory(shaft, body, torqueDeg) {
+  // The answer carries the flight's own trajectory (include_trajectory), so the 3D path lands at
+  // the carry in the table.
+  function swingShaft(shaft, body, torqueDeg) {
     const torqueForShaft = torqueDeg ?? shaft.torque_deg ?? undefined;
-    const result = await simulations.swing({ shaft_id: Number(shaft.id), ...body, ...(torqueForShaft ? { torque_deg: torqueForShaft } : {}) });
-    const l = result.launch;
-    const flown = await simulations.flight({
-      ball_speed_mph: l.ball_speed_mph, launch_deg: l.launch_deg, spin_rpm: l.spin_rpm,
-      spin_axis_deg: l.spin_axis_deg, direction_deg: l.direction_deg,
-      coefficient_set: result.flight?.coefficient_set ?? null, include_trajectory: true,
-    });
-    return { ...result, flight: { ...result.flight, trajectory: flown.trajectory } };
+    return simulations.swing({ shaft_id: Number(shaft.id), ...body, ...(torqueForShaft ? { torque_deg: torqueForShaft } : {}) });
   }
 
   form.addEventListener("submit", async (event) => {
     event.preventDefault();
+    clearFieldErrors();
     const { problems, body, torqueDeg } = readForm();
     if (problems.length) {
       replaceChildren(message, errorPanel({ message: `Check the swing: ${problems.join("; ")}.` }));
@@ -232,7 +312,7 @@ export function render(container) {
     try {
       // One after the other: each swing is a few seconds of CPU on the server.
       const runs = [];
-      for (const shaft of chosen) runs.push({ shaft, result: await swingWithTrajectory(shaft, body, torqueDeg) });
+      for (const shaft of chosen) runs.push({ shaft, result: await swingShaft(shaft, body, torqueDeg) });
       replaceChildren(results,
         h("div", { class: "grid-2" },
           h("div", { class: "panel" }, h("h2", {}, "Shaft deflection through the downswing"),
@@ -243,9 +323,16 @@ export function render(container) {
       await drawDeflection(runs);
       await drawTrajectory(runs);
     } catch (err) {
-      replaceChildren(results, errorPanel(err.status === 404 || err.status === 405
-        ? { message: "The swing simulator is not available on this server yet." }
-        : err));
+      if (err.status === 404 || err.status === 405) {
+        replaceChildren(results, errorPanel({ message: "The swing simulator is not available on this server yet." }));
+        return;
+      }
+      // A named field is marked beside its input (as API path: message, so the unit shows);
+      // the rest stay listed in the panel.
+      const leftover = (err.fieldErrors ?? []).filter((fe) => !(fe.field && showFieldError(fe.field, fe.toString())));
+      const marked = (err.fieldErrors?.length ?? 0) > leftover.length;
+      replaceChildren(results, errorPanel({ message: marked ? `${err.message} (marked beside the fields).` : err.message, fieldErrors: leftover },
+        { id: "swing-server-error" }));
     } finally {
       run.disabled = false;
     }
