@@ -181,7 +181,10 @@ def read_engine() -> Engine:
     """The SQLite read engine of :func:`run_read` (PostgreSQL reads use :func:`async_read_engine`)."""
     global _read_engine
     if _read_engine is None:
-        get_engine()  # creates the SQLite data directory first
+        # One connection of the main engine first: it creates the data directory and puts the file
+        # in WAL mode, without which a reader would block writers.
+        with get_engine().connect():
+            pass
         _read_engine = make_read_engine(get_settings().resolved_database_url)
     return _read_engine
 
