@@ -278,7 +278,8 @@ def _content_hash(position_mm: list[float], ei_nm2: list[float], frequencies: li
 
 def add_measurement(session: Session, lab_id: int, shaft: Shaft, data: MeasurementIn, *,
                     parsed: ParsedCsv | None = None,
-                    points_loc: tuple = ("body", "points")) -> tuple[MeasurementSet, bool]:
+                    points_loc: tuple = ("body", "points"),
+                    queue_analysis: bool = True) -> tuple[MeasurementSet, bool]:
     """Store a new immutable measurement set on ``shaft``.
 
     Parameters
@@ -320,7 +321,8 @@ def add_measurement(session: Session, lab_id: int, shaft: Shaft, data: Measureme
         m = MeasurementSet(**values)
         session.add(m)
         session.flush()
-        _queue_analysis(session, lab_id, m)
+        if queue_analysis:
+            _queue_analysis(session, lab_id, m)
         return m, True
     # The unique (shaft_id, external_id) constraint, not the lookup above, is what stops a
     # concurrent retry from storing a duplicate.
@@ -328,7 +330,8 @@ def add_measurement(session: Session, lab_id: int, shaft: Shaft, data: Measureme
     if new_id is None:
         return _replay_external(_by_external_id(session, shaft.id, data.external_id), digest), False
     m = session.get(MeasurementSet, new_id)
-    _queue_analysis(session, lab_id, m)
+    if queue_analysis:
+        _queue_analysis(session, lab_id, m)
     return m, True
 
 
@@ -413,8 +416,12 @@ def delete_shaft(session: Session, lab_id: int, shaft_id: int) -> None:
     session.flush()
 
 
+BULK_ANALYSIS_SHAFTS_PER_CHUNK = 50
+
+
 def bulk_import(session: Session, lab_id: int, body: BulkImport, *, max_shafts: int) -> list[Shaft]:
-    """Create every shaft of ``body`` (with its measurement history) or none.
+    """Create every shaft of ``body`` (with its measurement history) or none, and queue one
+    ``reanalysis`` job over the measured ones (chunks of ``BULK_ANALYSIS_SHAFTS_PER_CHUNK``).
 
     Raises
     ------
@@ -429,11 +436,20 @@ def bulk_import(session: Session, lab_id: int, body: BulkImport, *, max_shafts: 
         shaft = _new_shaft(session, lab_id, item)
         for j, m in enumerate(item.measurements):
             try:
-                add_measurement(session, lab_id, shaft, m,
+                add_measurement(session, lab_id, shaft, m, queue_analysis=False,
                                 points_loc=("body", "shafts", i, "measurements", j, "points"))
             except ConflictError as err:
                 raise InputError(("body", "shafts", i, "measurements", j, "external_id"), err.msg) from None
         shafts.append(shaft)
+    measured = [shaft.id for shaft, item in zip(shafts, body.shafts, strict=True) if item.measurements]
+    if measured:
+        # One re-analysis job for the rack, in chunks, rather than a job per measurement set: a
+        # 1,000-shaft sync would otherwise queue 1,000 jobs. Only the latest set of each shaft is
+        # analysed now, as for GET .../analysis; older sets are analysed when asked for.
+        from app.jobs import service as jobs_service
+
+        jobs_service.submit(session, lab_id, "reanalysis",
+                            {"shaft_ids": measured, "shafts_per_chunk": BULK_ANALYSIS_SHAFTS_PER_CHUNK})
     return shafts
 
 
