@@ -1,15 +1,21 @@
-"""``GET /api/v1/shafts/{id}/analysis``: lab-test results of a shaft's latest measurement set."""
+"""``GET /api/v1/shafts/{id}/analysis``: lab-test results of a shaft's latest measurement set.
+
+Without query parameters the thesis defaults are used and the result is stored; with a clamp
+stiffness, tip mass or cantilever lengths that differ from them it is computed per request and
+not stored (storage rule in :mod:`app.analyses.service`).  ``stored`` in the answer says which.
+"""
 
 from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Path
-from pydantic import BaseModel
+from fastapi import APIRouter, Path, Query, Request
+from pydantic import BaseModel, Field
 
 from app.analyses import service
 from app.core.db import SessionDep
 from app.core.security import ReadPrincipal
+from app.physics.labtests import LabSuiteConfig
 from app.physics.profile import ProfileError
 from app.shafts.errors import InputError
 from app.shafts.schemas import UtcDatetime
@@ -17,27 +23,91 @@ from app.shafts.schemas import UtcDatetime
 router = APIRouter(prefix="/api/v1/shafts", tags=["analyses"])
 ShaftId = Annotated[int, Path(ge=1, le=2**31 - 1, description="Shaft id")]
 
+# Same bounds as the jobs' SuiteOverrides (app/jobs/kinds.py), so a what-if the page computes here
+# is one a sweep or re-analysis job accepts too.
+CLAMP_STIFFNESS_RANGE_NM_PER_RAD = (1.0, 1e9)
+TIP_MASS_RANGE_G = (0.0, 1000.0)
+CANTILEVER_RANGE_MM = (100.0, 1500.0)
+MAX_CANTILEVERS = 8
+QUERY_PARAMETERS = frozenset({"clamp_stiffness_nm_per_rad", "tip_mass_g", "cantilever_mm"})
+
+ClampStiffness = Annotated[float | None, Query(
+    ge=CLAMP_STIFFNESS_RANGE_NM_PER_RAD[0], le=CLAMP_STIFFNESS_RANGE_NM_PER_RAD[1],
+    description="Clamp rotational stiffness (N m/rad): adds the zonal test with a pin plus this spring "
+                "under result.zonal_spring; absent: rigid clamp only")]
+TipMass = Annotated[float | None, Query(
+    ge=TIP_MASS_RANGE_G[0], le=TIP_MASS_RANGE_G[1],
+    description="Tip mass of the zonal test (g); absent: 200 g")]
+CantileverMm = Annotated[float, Field(ge=CANTILEVER_RANGE_MM[0], le=CANTILEVER_RANGE_MM[1])]
+Cantilevers = Annotated[list[CantileverMm] | None, Query(max_length=MAX_CANTILEVERS,
+    description=f"Zonal-test free lengths from the tip (mm), the parameter repeated, at most {MAX_CANTILEVERS}, "
+                f"each in [{CANTILEVER_RANGE_MM[0]:g}, {CANTILEVER_RANGE_MM[1]:g}] mm and no longer than the "
+                "shaft; absent: 991, 787, 584, 381 mm")]
+
 
 class AnalysisOut(BaseModel):
     shaft_id: int
     measurement_id: int
-    analysis_id: int
+    # Null exactly when stored is false: a result computed for this request has no row.
+    analysis_id: int | None
     config_hash: str
     config: dict[str, Any]
-    created_at: UtcDatetime
+    created_at: UtcDatetime | None
+    stored: bool = Field(True, description="False: a non-default configuration computed for this request, "
+                                           "not stored")
     result: dict[str, Any]
+
+
+def _check_known(request: Request) -> None:
+    # A misspelt parameter (clamp_stiffness=...) would otherwise silently answer the rigid defaults.
+    for name in request.query_params:
+        if name not in QUERY_PARAMETERS:
+            raise InputError(("query", name), f"unknown parameter; this route takes {sorted(QUERY_PARAMETERS)}")
+
+
+def _cantilevers_mm(values: list[float]) -> tuple[float, ...]:
+    """The zonal free lengths (mm from the tip); count and range are checked by the query schema."""
+    if len(set(values)) != len(values):
+        # Zones are keyed by their length in the answer; a repeat is a typo, not a second test.
+        raise InputError(("query", "cantilever_mm"), "each length may be given once")
+    return tuple(values)
+
+
+def _suite_config(clamp_stiffness_nm_per_rad: float | None, tip_mass_g: float | None,
+                  cantilever_mm: list[float] | None) -> LabSuiteConfig:
+    """The lab-suite configuration of the query; omitted parameters keep the thesis defaults."""
+    overrides: dict[str, Any] = {}
+    if clamp_stiffness_nm_per_rad is not None:
+        overrides["clamp_stiffness_nm_per_rad"] = clamp_stiffness_nm_per_rad
+    if tip_mass_g is not None:
+        overrides["tip_mass_g"] = tip_mass_g
+    if cantilever_mm:
+        overrides["cantilever_mm"] = _cantilevers_mm(cantilever_mm)
+    try:
+        return LabSuiteConfig(**overrides)
+    except ProfileError as err:  # the bounds above should leave nothing for the physics to refuse
+        raise InputError(("query", err.field), err.reason) from None
 
 
 @router.get("/{shaft_id}/analysis", response_model=AnalysisOut,
             summary="Lab-test results (zonal cpm, kickpoints) of the shaft's latest measurement set")
-def get_analysis(shaft_id: ShaftId, session: SessionDep, principal: ReadPrincipal) -> AnalysisOut:
-    """Stored results of the thesis lab suite, computed and stored on first request."""
+def get_analysis(shaft_id: ShaftId, request: Request, session: SessionDep, principal: ReadPrincipal,
+                 clamp_stiffness_nm_per_rad: ClampStiffness = None, tip_mass_g: TipMass = None,
+                 cantilever_mm: Cantilevers = None) -> AnalysisOut:
+    """Results of the thesis lab suite: stored for the defaults (computed on first request),
+    computed per request and not stored for any other configuration."""
+    _check_known(request)
+    config = _suite_config(clamp_stiffness_nm_per_rad, tip_mass_g, cantilever_mm)
     try:
-        measurement, analysis = service.latest_analysis(session, principal.lab_id, shaft_id)
+        analysis = service.shaft_analysis(session, principal.lab_id, shaft_id, config)
     except ProfileError as err:
+        # A length the fitter asked for that the shaft is too short for is the parameter's fault;
+        # a default test length (e.g. 41.5 in for buckling) is the shaft's.
+        if err.field == "cantilever_mm" and cantilever_mm:
+            raise InputError(("query", "cantilever_mm"), err.reason) from None
         raise InputError(("path", "shaft_id"), f"shaft {shaft_id} cannot be analysed: {err}") from None
-    out = AnalysisOut(shaft_id=shaft_id, measurement_id=measurement.id, analysis_id=analysis.id,
-                      config_hash=analysis.config_hash, config=analysis.config,
-                      created_at=analysis.created_at, result=analysis.result)
+    out = AnalysisOut(shaft_id=shaft_id, measurement_id=analysis.measurement_id, analysis_id=analysis.analysis_id,
+                      config_hash=analysis.config_hash, config=analysis.config, created_at=analysis.created_at,
+                      stored=analysis.stored, result=analysis.result)
     session.commit()
     return out

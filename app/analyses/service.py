@@ -1,14 +1,26 @@
 """Lab-test results of measurement sets, computed once per (measurement set, configuration).
 
-:func:`analyse_measurement` is the one entry point: the analysis route calls it on demand,
-and the job system calls it after an upload.  It is idempotent; the unique constraint on
-``(measurement_set_id, config_hash)`` keeps one row even when two callers race.
+:func:`analyse_measurement` is the one entry point that stores: the analysis route calls it (via
+:func:`shaft_analysis`) for the default configuration, and the job system calls it after an
+upload.  It is idempotent; the unique constraint on ``(measurement_set_id, config_hash)`` keeps
+one row even when two callers race.
+
+Storage rule of ``GET .../analysis`` (:func:`shaft_analysis`): the default configuration
+(``LabSuiteConfig()``) is computed once and stored; any other configuration (a fitter's clamp
+stiffness, tip mass or cantilever lengths) is answered from a stored row when one exists (a
+re-analysis job may have stored it), otherwise computed for the request and not stored.  A GET
+with arbitrary query parameters therefore cannot grow the table: rows come from the default
+configuration (one per measurement set) and from jobs only.  The lab suite costs a few ms, so
+recomputing is cheaper than keeping every what-if.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+from dataclasses import dataclass
+from datetime import datetime
+from typing import Any
 
 from sqlalchemy import select
 from sqlalchemy.orm import Session
@@ -24,6 +36,14 @@ from app.shafts.service import get_shaft, insert_unless_exists, latest_measureme
 def config_hash(config: LabSuiteConfig) -> str:
     """sha256 of the configuration's canonical JSON (``LabSuiteConfig.to_dict``, sorted keys)."""
     return hashlib.sha256(json.dumps(config.to_dict(), sort_keys=True).encode()).hexdigest()
+
+
+DEFAULT_CONFIG_HASH = config_hash(LabSuiteConfig())
+
+
+def is_default_config(config: LabSuiteConfig | None) -> bool:
+    """True for the thesis defaults (None included), the configuration the analysis GET stores."""
+    return config is None or config_hash(config) == DEFAULT_CONFIG_HASH
 
 
 def _stored(session: Session, measurement_id: int, digest: str) -> Analysis | None:
@@ -78,17 +98,60 @@ def analyse_measurement(session: Session, measurement_id: int, config: LabSuiteC
     return session.get(Analysis, new_id)
 
 
-def latest_analysis(session: Session, lab_id: int, shaft_id: int,
-                    config: LabSuiteConfig | None = None) -> tuple[MeasurementSet, Analysis]:
-    """The analysis of the shaft's latest measurement set, computed if missing.
+@dataclass(frozen=True)
+class ShaftAnalysis:
+    """Lab-suite results of a shaft's latest measurement set, stored or computed for one request.
+
+    ``analysis_id`` and ``created_at`` are those of the stored row, both None when the result
+    was computed without storing it.
+    """
+
+    measurement_id: int
+    analysis_id: int | None
+    config_hash: str
+    config: dict[str, Any]
+    created_at: datetime | None
+    result: dict[str, Any]
+
+    @property
+    def stored(self) -> bool:
+        return self.analysis_id is not None
+
+
+def _from_row(row: Analysis) -> ShaftAnalysis:
+    return ShaftAnalysis(measurement_id=row.measurement_set_id, analysis_id=row.id, config_hash=row.config_hash,
+                         config=row.config, created_at=row.created_at, result=row.result)
+
+
+def shaft_analysis(session: Session, lab_id: int, shaft_id: int,
+                   config: LabSuiteConfig | None = None) -> ShaftAnalysis:
+    """What ``GET /shafts/{id}/analysis`` answers, under the storage rule of this module.
+
+    Parameters
+    ----------
+    config : LabSuiteConfig or None
+        None or the defaults: computed once and stored (:func:`analyse_measurement`).
+        Anything else: a stored row of that configuration if there is one, else computed
+        and returned without storing (nothing is added to the session).
 
     Raises
     ------
     NotFoundError
         The shaft is not in the lab, or has no measurement set yet.
+    app.physics.profile.ProfileError
+        The shaft cannot be analysed with this configuration; ``.field`` names the setting
+        (e.g. ``cantilever_mm`` longer than the shaft) or the shaft field.
     """
-    get_shaft(session, lab_id, shaft_id)
+    shaft = get_shaft(session, lab_id, shaft_id)
     measurement = latest_measurement(session, lab_id, shaft_id)
     if measurement is None:
         raise NotFoundError("measurement set of shaft", shaft_id)
-    return measurement, analyse_measurement(session, measurement.id, config, lab_id=lab_id)
+    if is_default_config(config):
+        return _from_row(analyse_measurement(session, measurement.id, None, lab_id=lab_id))
+    digest = config_hash(config)
+    existing = _stored(session, measurement.id, digest)
+    if existing is not None:
+        return _from_row(existing)
+    result = run_lab_suite(profile_of(shaft, measurement), config).to_dict()
+    return ShaftAnalysis(measurement_id=measurement.id, analysis_id=None, config_hash=digest,
+                         config=config.to_dict(), created_at=None, result=result)

@@ -6,6 +6,7 @@ commits, so a request is one transaction and a failure stores nothing.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
 from typing import Annotated, Any, Literal
 
@@ -92,13 +93,39 @@ def _parse_csv(upload: UploadFile) -> ParsedCsv:
     return parse_ei_csv(data, max_rows=get_settings().max_csv_rows)
 
 
+# 32 {"cantilever_mm", "cpm"} objects (MeasurementIn's limit) take about 1.5 KB; the cap leaves room
+# for layout and keeps a deeply nested field from reaching json.loads' recursion limit.
+MAX_FREQUENCIES_FIELD_CHARS = 8192
+FREQUENCIES_LOC = ("body", "measured_frequencies")
+
+
+def _measured_frequencies_field(text: str | None) -> Any:
+    """The multipart ``measured_frequencies`` form field: JSON, the same list as
+    ``MeasurementIn.measured_frequencies`` (``[{"cantilever_mm": 991, "cpm": 300.5}, ...]``).
+
+    Returns the decoded JSON (validated by :class:`MeasurementIn`), or None when the field is
+    absent or blank.
+    """
+    if text is None or not text.strip():
+        return None
+    if len(text) > MAX_FREQUENCIES_FIELD_CHARS:
+        raise InputError(FREQUENCIES_LOC, f"{len(text)} characters; at most {MAX_FREQUENCIES_FIELD_CHARS}")
+    try:
+        return json.loads(text)
+    except (ValueError, RecursionError) as exc:
+        raise InputError(FREQUENCIES_LOC, "must be a JSON list of {\"cantilever_mm\", \"cpm\"} objects, "
+                                          f"e.g. [{{\"cantilever_mm\": 991, \"cpm\": 300}}]: {exc}") from None
+
+
 def _measurement_from_csv(parsed: ParsedCsv, external_id: str | None, measured_at: str | None,
-                          source: str | None, filename: str | None) -> MeasurementIn:
+                          source: str | None, filename: str | None,
+                          measured_frequencies: str | None = None) -> MeasurementIn:
+    frequencies = _measured_frequencies_field(measured_frequencies)
     try:
         return MeasurementIn(
             points=[{"position_mm": p, "ei_nm2": e} for p, e in zip(parsed.position_mm, parsed.ei_nm2, strict=True)],
             external_id=external_id or None, measured_at=measured_at or None,
-            source=source or filename or None,
+            source=source or filename or None, measured_frequencies=frequencies,
         )
     except ValidationError as err:
         first = err.errors()[0]
@@ -180,6 +207,9 @@ def upload_shaft(
     external_id: Annotated[str | None, Form()] = None,
     measured_at: Annotated[str | None, Form()] = None,
     source: Annotated[str | None, Form()] = None,
+    measured_frequencies: Annotated[str | None, Form(
+        description='Measured zonal frequencies as JSON, as in MeasurementIn: [{"cantilever_mm": 991, "cpm": 300}]'
+    )] = None,
     idempotency_key: IdempotencyKeyHeader = None,
 ) -> JSONResponse:
     fields = {"name": name, "length_in": length_in, "mass_g": mass_g, "manufacturer": manufacturer,
@@ -191,7 +221,8 @@ def upload_shaft(
     except ValidationError as err:
         raise _form_error(err) from None
     parsed = _parse_csv(file)
-    measurement = _measurement_from_csv(parsed, external_id, measured_at, source, file.filename)
+    measurement = _measurement_from_csv(parsed, external_id, measured_at, source, file.filename,
+                                        measured_frequencies)
 
     def run() -> tuple[int, Any]:
         shaft = service.create_shaft(session, principal.lab_id, meta, measurement, parsed=parsed)
@@ -283,7 +314,10 @@ _MEASUREMENT_BODY = {
                 "type": "object", "required": ["file"],
                 "properties": {"file": {"type": "string", "format": "binary"},
                                "external_id": {"type": "string"}, "measured_at": {"type": "string"},
-                               "source": {"type": "string"}}}},
+                               "source": {"type": "string"},
+                               "measured_frequencies": {
+                                   "type": "string",
+                                   "description": 'JSON, as in MeasurementIn: [{"cantilever_mm": 991, "cpm": 300}]'}}}},
         },
     }
 }
@@ -305,7 +339,8 @@ async def add_measurement(shaft_id: ShaftId, request: Request, session: SessionD
             data = await upload.read()
             parsed = parse_ei_csv(data, max_rows=get_settings().max_csv_rows)
             measurement = _measurement_from_csv(parsed, _text(form, "external_id"), _text(form, "measured_at"),
-                                                _text(form, "source"), upload.filename)
+                                                _text(form, "source"), upload.filename,
+                                                _text(form, "measured_frequencies"))
         finally:
             await form.close()
     elif content_type == "application/json":

@@ -1,4 +1,5 @@
-"""The Shaft page: measurement history overlaid, and the SI toggle on axes and tables."""
+"""The Shaft page: measurement history overlaid, the SI toggle on axes and tables, and the
+spring-clamp predictions computed by the analysis GET (no job)."""
 
 from __future__ import annotations
 
@@ -84,3 +85,56 @@ def test_an_unknown_shaft_reads_not_found(page):
     page.goto("/#/shafts/999999")
     page.wait_for_selector(".empty-state")
     assert "Shaft not found" in page.inner_text(".empty-state")
+
+
+MEASURED_CPM = {991: 300.0, 787: 380.0, 584: 520.0, 381: 860.0}
+
+
+def _jobs_total(api) -> int:
+    r = api.get("/api/v1/jobs", params={"page_size": 1})
+    assert r.status_code == 200, r.text
+    return r.json()["total"]
+
+
+def test_spring_clamp_figures_come_from_the_analysis_get_without_a_job(page, live_server, shot):
+    with live_server.api() as api:
+        shaft = create_shaft(api, "Spring clamp shaft", measured_frequencies=[
+            {"cantilever_mm": mm, "cpm": cpm} for mm, cpm in MEASURED_CPM.items()])
+        expected = api.get(f"/api/v1/shafts/{shaft['id']}/analysis",
+                           params={"clamp_stiffness_nm_per_rad": 20000}).json()
+        assert expected["stored"] is False
+    requests: list[tuple[str, str]] = []
+    page.on("request", lambda req: requests.append((req.method, req.url)))
+    page.goto(f"/#/shafts/{shaft['id']}")
+    page.wait_for_selector("#frequency-table tbody tr")
+    assert page.evaluate("document.querySelector('#frequency-chart').data.map(t => t.name)") == [
+        "Predicted, rigid clamp", "Measured"]
+    with live_server.api() as api:
+        jobs_before = _jobs_total(api)
+
+    page.fill("#clamp-stiffness", "20000")
+    page.click("#spring-predict")
+    page.wait_for_function("document.querySelector('#frequency-chart')?.data?.length === 3")
+    rows = page.locator("#frequency-table tbody tr")
+    assert rows.count() == 4
+    for i, zone in enumerate(expected["result"]["zonal_spring"]):
+        cells = rows.nth(i).locator("td")
+        rigid_cpm = float(cells.nth(1).inner_text().replace(",", ""))
+        spring_cpm = float(cells.nth(2).inner_text().replace(",", ""))
+        assert spring_cpm == pytest.approx(zone["cpm"], abs=0.06)
+        assert spring_cpm < rigid_cpm  # a compliant clamp lowers every zone's frequency
+        measured = MEASURED_CPM[round(zone["cantilever_mm"])]
+        error = float(cells.nth(5).inner_text().replace("%", "").replace("+", "").strip())
+        assert error == pytest.approx(100 * (spring_cpm - measured) / measured, abs=0.06)
+    annotations = page.evaluate("document.querySelector('#frequency-chart').layout.annotations.map(a => a.text)")
+    assert len(annotations) == 4 and all("spring" in a for a in annotations)
+    assert "20,000 N·m/rad" in page.inner_text("#analysis")
+
+    with live_server.api() as api:
+        assert _jobs_total(api) == jobs_before
+    assert not [url for method, url in requests if method == "POST" and "/api/v1/jobs" in url]
+    gets = [url for method, url in requests if method == "GET" and "/analysis?" in url]
+    assert len(gets) == 1 and "clamp_stiffness_nm_per_rad=20000" in gets[0]
+    shot(page, "shaft-spring-clamp", full_page=True)
+    assert not page.js_errors
+

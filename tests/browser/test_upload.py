@@ -69,7 +69,16 @@ def test_bad_csv_shows_the_row_and_column_from_the_api(page, tmp_path, shot):
     shot(page, "upload-bad-csv", full_page=True)
 
 
-def test_measured_frequencies_give_percent_error_per_zone_rigid_and_spring(page, shot):
+def record_posts(page) -> list[dict]:
+    """Every POST the page sends: url and content type."""
+    posts: list[dict] = []
+    page.on("request", lambda req: posts.append({"url": req.url, "content_type": req.headers.get("content-type", "")})
+            if req.method == "POST" else None)
+    return posts
+
+
+def test_measured_frequencies_go_with_the_file_as_multipart_and_give_percent_error(page, live_server, shot):
+    posts = record_posts(page)
     page.goto("/#/upload")
     page.set_input_files("#upload-file", str(SAMPLE_CSV))
     page.wait_for_function("document.querySelector('#upload-preview-chart')?.data?.length === 2")
@@ -80,6 +89,20 @@ def test_measured_frequencies_give_percent_error_per_zone_rigid_and_spring(page,
     page.click("#upload-save")
     page.wait_for_url("**/#/shafts/*")
     page.wait_for_selector("#frequency-table tbody tr")
+
+    saves = [p for p in posts if "/api/v1/shafts" in p["url"]]
+    assert len(saves) == 1 and saves[0]["url"].endswith("/api/v1/shafts/upload")
+    assert saves[0]["content_type"].startswith("multipart/form-data")
+    # Chromium does not expose a body with a file part, so what the multipart route stored is the
+    # proof that the frequencies went with the file.
+    shaft_id = page.url.rsplit("/", 1)[1]
+    with live_server.api() as api:
+        shaft = api.get(f"/api/v1/shafts/{shaft_id}").json()
+        stored = api.get(f"/api/v1/shafts/{shaft_id}/measurements/{shaft['latest_measurement_id']}").json()
+    assert stored["source"] == "sample_profile.csv"
+    assert [f["cantilever_mm"] for f in stored["measured_frequencies"]] == list(measured_cpm)
+    assert [f["cpm"] for f in stored["measured_frequencies"]] == pytest.approx(list(measured_cpm.values()))
+
     rows = page.locator("#frequency-table tbody tr")
     first = rows.nth(0).locator("td")
     rigid, measured, error = (first.nth(i).inner_text() for i in (1, 3, 4))
@@ -88,19 +111,44 @@ def test_measured_frequencies_give_percent_error_per_zone_rigid_and_spring(page,
     assert float(error.replace("%", "").replace("+", "").strip()) == pytest.approx(expected, abs=0.06)
     assert page.evaluate("document.querySelector('#frequency-chart').data.map(t => t.name)") == [
         "Predicted, rigid clamp", "Measured"]
-
-    page.fill("#clamp-stiffness", "20000")
-    page.click("#spring-predict")
-    page.wait_for_function("document.querySelector('#frequency-chart')?.data?.length === 3", timeout=120_000)
-    first = page.locator("#frequency-table tbody tr").nth(0).locator("td")
-    rigid_cpm = float(first.nth(1).inner_text().replace(",", ""))
-    spring_cpm = float(first.nth(2).inner_text().replace(",", ""))
-    assert spring_cpm < rigid_cpm  # a compliant clamp lowers every zone's frequency
-    assert "%" in first.nth(5).inner_text()
-    annotations = page.evaluate("document.querySelector('#frequency-chart').layout.annotations.map(a => a.text)")
-    assert len(annotations) == 4 and all("spring" in a for a in annotations)
     shot(page, "shaft-measured-frequencies", full_page=True)
     assert not page.js_errors
+
+
+def test_a_bad_csv_with_measured_frequencies_gets_the_server_csv_parsers_row(page):
+    posts = record_posts(page)
+    page.goto("/#/upload")
+    # The preview flags "31.0 N" as well; the row error shown must be the server CSV parser's.
+    page.fill("#upload-paste", "position_mm,ei_nm2\n125,29.0\n175,30.1\n225,31.0 N\n275,33.7\n")
+    page.click("#upload-use-paste")
+    page.wait_for_selector("#upload-rows-table")
+    fill_metadata(page, "Bad upload with frequencies")
+    page.fill("#measured-991", "300")
+    page.click("#upload-save")
+    page.wait_for_selector("#upload-server-error")
+    saves = [p for p in posts if "/api/v1/shafts" in p["url"]]
+    assert [p["url"].rsplit("/", 1)[1] for p in saves] == ["upload"]
+    assert saves[0]["content_type"].startswith("multipart/form-data")
+    message = page.inner_text("#upload-server-error")
+    assert "row 3" in message.lower() and "ei_nm2" in message
+    bad_row = page.locator("#upload-rows-table tr.row-error")
+    assert bad_row.count() == 1 and bad_row.get_attribute("data-row") == "3"
+    assert "(preview check)" not in bad_row.inner_text()  # the server's words, not the page's
+    assert "#/upload" in page.url
+
+
+def test_a_frequency_the_server_refuses_is_shown_on_its_zone(page):
+    page.goto("/#/upload")
+    page.set_input_files("#upload-file", str(SAMPLE_CSV))
+    page.wait_for_function("document.querySelector('#upload-preview-chart')?.data?.length === 2")
+    fill_metadata(page, "Too fast")
+    page.fill("#measured-991", "300")
+    page.fill("#measured-787", "2500")  # above MeasuredFrequency's 2000 cpm bound; the page does not check it
+    page.click("#upload-save")
+    page.wait_for_selector("#measured-787[aria-invalid=true]")
+    assert "2000" in page.inner_text("#error-measured_frequencies")
+    assert page.get_attribute("#measured-991", "aria-invalid") is None
+    assert "#/upload" in page.url
 
 
 def test_a_metadata_error_from_the_api_is_shown_on_its_field(page):

@@ -2,7 +2,7 @@
 // history), the predicted zonal frequencies against the measured ones (thesis Figures 7 and 9),
 // and the buckling and static kickpoint tests with their kickpoints marked.
 
-import { jobs as jobsApi, newIdempotencyKey, shafts as shaftsApi } from "../api.js";
+import { request, shafts as shaftsApi } from "../api.js";
 import { modelProfile, PALETTE, plot } from "../charts.js";
 import { emptyState, errorPanel, formatDate, h, loading, replaceChildren } from "../dom.js";
 import { axisTitle, CPM_PER_HZ, fmt, fromApi, show, unit } from "../units.js";
@@ -271,23 +271,15 @@ export function render(container, [shaftId]) {
     await renderAnalysis(holder, suite, latest);
   }
 
-  // The analysis endpoint computes the rigid clamp only; spring-clamp predictions come from a
-  // one-point sweep job with the fitter's clamp stiffness (app/jobs/kinds.py, "sweep").
-  async function springClampZonal(stiffness, onProgress) {
-    const job = await jobsApi.create("sweep", { shaft_id: Number(shaftId), clamp_stiffness_nm_per_rad: [stiffness] },
-      newIdempotencyKey());
-    let current = job;
-    while (!["succeeded", "failed", "cancelled"].includes(current.state)) {
-      if (stopped) return null;
-      onProgress(current);
-      await new Promise((resolve) => { pollTimer = setTimeout(resolve, 500); });
-      current = await jobsApi.get(job.id);
-    }
-    if (current.state !== "succeeded") throw new Error(`the spring-clamp job ${current.state}: ${current.error ?? ""}`);
-    return current.result.points[0].zonal;
+  // A clamp stiffness is a query parameter of the analysis endpoint: computed on the request and
+  // not stored (the server keeps only the default configuration), so no job and no polling.
+  async function springClampSuite(stiffness) {
+    const analysis = await request("GET", `/shafts/${encodeURIComponent(shaftId)}/analysis`,
+      { query: { clamp_stiffness_nm_per_rad: stiffness } });
+    return suiteOf(analysis);
   }
 
-  function springForm(suite, latest, holder) {
+  function springForm(latest, holder) {
     const stored = localStorage.getItem("shaftlab.clampStiffness") ?? "";
     const input = h("input", { id: "clamp-stiffness", inputmode: "decimal", value: stored, placeholder: "e.g. 10000", size: 10 });
     const status = h("span", { class: "muted", id: "spring-status", "aria-live": "polite" });
@@ -305,10 +297,11 @@ export function render(container, [shaftId]) {
       button.disabled = true;
       status.textContent = "Computing…";
       try {
-        const zonal = await springClampZonal(k, (job) => { status.textContent = `Computing… (job ${job.id}: ${job.state})`; });
-        if (zonal) await renderAnalysis(holder, { ...suite, zonal_spring: zonal, spring_stiffness: k }, latest);
+        const springSuite = await springClampSuite(k);
+        if (!stopped) await renderAnalysis(holder, { ...springSuite, spring_stiffness: k }, latest);
       } catch (err) {
-        status.textContent = `Spring-clamp prediction failed: ${err.message}`;
+        const named = (err.fieldErrors ?? []).filter((fe) => fe.field || fe.row).map(String).join("; ");
+        status.textContent = `Spring-clamp prediction failed: ${err.message}${named ? ` (${named})` : ""}`;
         button.disabled = false;
       }
     });
@@ -324,7 +317,7 @@ export function render(container, [shaftId]) {
         h("p", { class: "muted" }, (measuredAny
           ? "Predicted against the lab's measured frequencies, with the % error per zone (thesis Figures 7 and 9)."
           : "No measured frequencies were entered for this measurement, so there is no error to show.") + springText),
-        springForm(suite, latest, holder),
+        springForm(latest, holder),
         h("div", { class: "table-wrap" }, frequencyTable(rows)),
         h("div", { id: "frequency-chart", class: "chart", role: "img", "aria-label": "Zonal frequencies chart" })),
       h("div", { class: "grid-2" },

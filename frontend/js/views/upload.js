@@ -1,6 +1,7 @@
 // Upload: a CSV from the EI machine (dropped, picked or pasted), a preview chart of the parsed
-// points before anything is saved, the shaft's details, then one multipart POST.  The
-// server's 422 is shown where it belongs: on the CSV row and column, or on the form field.
+// points before anything is saved, the shaft's details (and measured zonal frequencies), then one
+// multipart POST.  The server's 422 is shown where it belongs: on the CSV row and column, or on
+// the form field.
 
 import { newIdempotencyKey, shafts as shaftsApi } from "../api.js";
 import { modelProfile, plot } from "../charts.js";
@@ -183,6 +184,7 @@ export function render(container) {
       span.textContent = "";
       inputs[name]?.removeAttribute("aria-invalid");
     }
+    for (const input of zoneInputs) input.removeAttribute("aria-invalid");
   }
 
   function numberOrNull(text) {
@@ -237,42 +239,28 @@ export function render(container) {
 
   const idempotencyKey = newIdempotencyKey();
 
-  // The file as it is, so the server parses it and names the bad row and column itself.
+  // Always the file as it is, so the server's CSV parser judges it and names the bad row and
+  // column itself; measured frequencies ride along as one JSON form field (MeasurementIn's list).
   function saveAsFile(values) {
     const formData = new FormData();
     formData.append("file", source.blob, source.filename.endsWith(".csv") ? source.filename : "pasted.csv");
     for (const [name, value] of Object.entries(values)) {
-      formData.append(name, name === "tags" ? value.join(",") : String(value));
+      if (name === "measured_frequencies") formData.append(name, JSON.stringify(value));
+      else formData.append(name, name === "tags" ? value.join(",") : String(value));
     }
     return shaftsApi.upload(formData, idempotencyKey);
   }
 
-  // The multipart upload has no field for measured frequencies, so a shaft with them goes as
-  // JSON (points as read here); a bad point comes back located at measurement.points.<index>.
-  function saveAsJson(values) {
-    const { measured_frequencies: measured, ...meta } = values;
-    if (parsed.problems.length) {
-      return Promise.reject(Object.assign(new Error("The file has problems; fix them before saving."), {
-        fieldErrors: parsed.problems.map((p) => ({ ...p, field: null })),
-      }));
-    }
-    return shaftsApi.create({
-      ...meta,
-      measurement: {
-        points: parsed.positionMm.map((p, i) => ({ position_mm: p, ei_nm2: parsed.eiNm2[i] })),
-        source: source.filename,
-        measured_frequencies: measured,
-      },
-    }, idempotencyKey);
+  // measured_frequencies.<i>.<name> -> the zone input that entry i came from.
+  function markFrequencyError(field, message, sent) {
+    const m = /^measured_frequencies(?:\.(\d+))?/.exec(field ?? "");
+    if (!m) return false;
+    const zone = m[1] === undefined ? null : sent[Number(m[1])]?.cantilever_mm;
+    const i = ZONES_MM.indexOf(zone);
+    if (i >= 0) zoneInputs[i].setAttribute("aria-invalid", "true");
+    return showFieldError("measured_frequencies", i >= 0 ? `Clamp at ${fmt("position", zone / 1e3, { digits: 0 })}: ${message}` : message);
   }
 
-  // measurement.points.<i>.<name> -> the CSV's data row i + 1 and its column.
-  function rowOfJsonField(field) {
-    const m = /^measurement\.points\.(\d+)(?:\.(\w+))?/.exec(field ?? "");
-    if (!m) return null;
-    const column = m[2] === "ei_nm2" ? parsed.columns.ei : m[2] === "position_mm" ? parsed.columns.position : null;
-    return { row: Number(m[1]) + 1, column };
-  }
   form.addEventListener("submit", async (event) => {
     event.preventDefault();
     clearFieldErrors();
@@ -290,16 +278,14 @@ export function render(container) {
     saveButton.disabled = true;
     saveButton.textContent = "Saving…";
     try {
-      const shaft = values.measured_frequencies ? await saveAsJson(values) : await saveAsFile(values);
+      const shaft = await saveAsFile(values);
       window.location.hash = `#/shafts/${encodeURIComponent(shaft.id)}`;
     } catch (err) {
       const rowProblems = [];
       const leftover = [];
       for (const fe of err.fieldErrors ?? []) {
-        const located = rowOfJsonField(fe.field);
         if (fe.row !== null && fe.row !== undefined) rowProblems.push({ row: fe.row, column: fe.column, message: fe.message });
-        else if (located) rowProblems.push({ ...located, message: fe.message });
-        else if (fe.field?.startsWith("measurement.measured_frequencies")) showFieldError("measured_frequencies", fe.message);
+        else if (markFrequencyError(fe.field, fe.message, values.measured_frequencies ?? [])) continue;
         else if (!(fe.field && showFieldError(fe.field.split(".")[0], fe.message))) leftover.push(fe);
       }
       renderRows(rowProblems);
