@@ -4,6 +4,7 @@ statement per GET of a shaft, and a dropped connection retried once (issue 3).""
 from __future__ import annotations
 
 import asyncio
+from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 from sqlalchemy import create_engine, event, text
@@ -22,6 +23,12 @@ def _upload(client, headers, tags: str = "b,a") -> dict:
     return r.json()
 
 
+def _run(coroutine):
+    # On a thread of its own: the browser tests' Playwright keeps an event loop in the main thread.
+    with ThreadPoolExecutor(1) as pool:
+        return pool.submit(asyncio.run, coroutine).result()
+
+
 def _new_lab_key() -> dict[str, str]:
     import secrets
 
@@ -35,9 +42,9 @@ def _new_lab_key() -> dict[str, str]:
 
 def test_read_connections_refuse_writes(app_env):
     with pytest.raises(DBAPIError):
-        asyncio.run(db.run_read(lambda conn: conn.execute(text("CREATE TABLE read_path_probe (x INTEGER)"))))
+        _run(db.run_read(lambda conn: conn.execute(text("CREATE TABLE read_path_probe (x INTEGER)"))))
     with pytest.raises(DBAPIError):
-        asyncio.run(db.run_read(lambda conn: conn.execute(text("DELETE FROM labs"))))
+        _run(db.run_read(lambda conn: conn.execute(text("DELETE FROM labs"))))
 
 
 def test_get_shaft_is_one_statement_and_matches_the_list_view(api_client, lab_key):
