@@ -98,11 +98,16 @@ def prepare(url: str) -> str:
     return plaintext
 
 
-def start_server(url: str, port: int, workdir: Path, workers: int) -> subprocess.Popen:
+# uvicorn picks uvloop and httptools when they are installed ("c"); "python" forces its pure-Python
+# event loop and HTTP parser, to measure what the two dependencies buy.
+SERVER_STACKS = {"c": [], "python": ["--loop", "asyncio", "--http", "h11"]}
+
+
+def start_server(url: str, port: int, workdir: Path, workers: int, stack: str = "c") -> subprocess.Popen:
     env = {**os.environ, "DATABASE_URL": url, "DATA_DIR": str(workdir), "WRITE_RATE_PER_MINUTE": "100000000",
            "EMBEDDED_WORKER": "false", "PYTHONPATH": str(ROOT)}
     cmd = [sys.executable, "-m", "uvicorn", "app.main:app", "--host", "127.0.0.1", "--port", str(port),
-           "--log-level", "warning", "--no-access-log", "--workers", str(workers)]
+           "--log-level", "warning", "--no-access-log", "--workers", str(workers), *SERVER_STACKS[stack]]
     proc = subprocess.Popen(cmd, env=env, cwd=ROOT)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
@@ -211,7 +216,7 @@ async def closed_loop(port: int, key: str, clients: int, per_client: int, make_r
     return latencies, wall
 
 
-async def run_backend(kind: str, args: argparse.Namespace) -> dict:
+async def run_backend(kind: str, args: argparse.Namespace, stack: str = "c") -> dict:
     with tempfile.TemporaryDirectory(prefix=f"shaftlab-bench-{kind}-") as tmp:
         workdir = Path(tmp)
         url = make_database(kind, workdir)
@@ -219,7 +224,7 @@ async def run_backend(kind: str, args: argparse.Namespace) -> dict:
         try:
             key = prepare(url)
             port = free_port()
-            proc = start_server(url, port, workdir, args.workers)
+            proc = start_server(url, port, workdir, args.workers, stack)
             base = f"http://127.0.0.1:{port}"
             headers = {"Authorization": f"Bearer {key}"}
             ids: list[int] = []
@@ -249,7 +254,7 @@ async def run_backend(kind: str, args: argparse.Namespace) -> dict:
                 per_client = max(1, args.uploads * args.clients // clients)
                 lat, wall = await closed_loop(port, key, clients, per_client, upload)
                 runs.append(("upload", clients, lat, wall, TARGET_UPLOAD_P95_MS))
-            return {"db": kind, "runs": runs}
+            return {"db": kind if stack == "c" else f"{kind}/{stack}", "runs": runs}
         finally:
             if proc is not None:
                 proc.terminate()
@@ -265,6 +270,8 @@ def main() -> int:
     parser.add_argument("--upload-clients", default="1,4,32",
                         type=lambda v: [int(x) for x in v.split(",")], help="concurrencies of the upload runs")
     parser.add_argument("--db", default="sqlite,postgresql")
+    parser.add_argument("--compare-stacks", action="store_true",
+                        help="SQLite only, twice: uvicorn on uvloop + httptools, and on asyncio + h11; prints the ratio")
     parser.add_argument("--workers", type=int, default=1, help="uvicorn worker processes")
     args = parser.parse_args()
     load_before = os.getloadavg()[0]
@@ -273,18 +280,27 @@ def main() -> int:
         run = uvloop.run
     except ImportError:
         run = asyncio.run
-    rows = [run(run_backend(kind, args)) for kind in args.db.split(",")]
+    if args.compare_stacks:
+        rows = [run(run_backend("sqlite", args, stack)) for stack in ("c", "python")]
+    else:
+        rows = [run(run_backend(kind, args)) for kind in args.db.split(",")]
     ms = 1e3
     print(f"\nclosed loop, uvicorn ({args.workers} worker process(es)) on loopback, clients in this process; {os.cpu_count()} cores; "
           f"1-min load average before {load_before:.2f}, after {os.getloadavg()[0]:.2f}")
-    print(f"{'db':<11} {'request':<8} {'clients':>7} {'n':>5} {'p50 ms':>8} {'p95 ms':>8} {'p99 ms':>8} "
+    print(f"{'db':<14} {'request':<8} {'clients':>7} {'n':>5} {'p50 ms':>8} {'p95 ms':>8} {'p99 ms':>8} "
           f"{'req/s':>7} {'target p95':>11} {'p95/target':>11}")
     for row in rows:
         for name, clients, lat, wall, target in row["runs"]:
             p95 = percentile(lat, 95) * ms
-            print(f"{row['db']:<11} {name:<8} {clients:>7} {len(lat):>5} {statistics.median(lat) * ms:>8.1f} "
+            print(f"{row['db']:<14} {name:<8} {clients:>7} {len(lat):>5} {statistics.median(lat) * ms:>8.1f} "
                   f"{p95:>8.1f} {percentile(lat, 99) * ms:>8.1f} {len(lat) / wall:>7.0f} {target:>8.0f} ms "
                   f"{p95 / target:>11.2f}")
+    if args.compare_stacks:
+        def req_s(row: dict) -> float:
+            _name, _clients, lat, wall, _target = next(r for r in row["runs"] if r[0] == "GET" and r[1] > 1)
+            return len(lat) / wall
+        print(f"GET throughput with {args.clients} clients, uvloop + httptools / asyncio + h11: "
+              f"{req_s(rows[0]) / req_s(rows[1]):.2f}x")
     return 0
 
 
