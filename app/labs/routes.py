@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from fastapi import APIRouter, HTTPException, Request, Response, status
+from sqlalchemy.orm import Session
 
 from app.audit import service as audit
 from app.core.db import SessionDep
@@ -15,6 +16,7 @@ from app.core.security import (
     ResourceId,
     effective_scopes,
     hit_rate_counter,
+    sha256_hex,
 )
 from app.core.settings import get_settings
 from app.labs import service
@@ -35,8 +37,9 @@ from app.labs.schemas import (
 
 router = APIRouter()
 
-# Guessing passwords is slow anyway (argon2), but a per-username budget stops an online attack cold.
-LOGIN_ATTEMPTS_PER_MINUTE = 10
+# Guessing passwords is slow anyway (argon2), but a budget per username stops an online attack cold.
+LOGIN_ATTEMPTS_PER_MINUTE = 10  # per username and client address
+LOGIN_ATTEMPTS_PER_USERNAME_PER_MINUTE = 100  # per username, from all addresses together
 
 
 def _identity_error(exc: service.IdentityError) -> HTTPException:
@@ -61,16 +64,32 @@ def _me(session: SessionDep, principal: Principal) -> MeOut:
 # --- browser sessions ------------------------------------------------------------------------
 
 
+def _count_login_attempt(session: Session, username: str, address: str) -> None:
+    """Count a login attempt against the username from this address, and against the username
+    from anywhere; 429 when either budget of the minute is spent.
+
+    Per address, so that someone guessing from one machine cannot lock the user out of every
+    other one; per username too (a larger budget), so that guessing from many machines is still
+    bounded. Counter names are digests: a long username must not push the address out of the
+    64-character name.
+    """
+    user = username.lower()
+    from_here = sha256_hex(f"{user}\n{address}")[:40]
+    budgets = ((f"login:{from_here}", LOGIN_ATTEMPTS_PER_MINUTE, "for this username from this address"),
+               (f"login:{sha256_hex(user)[:40]}", LOGIN_ATTEMPTS_PER_USERNAME_PER_MINUTE, "for this username"))
+    for actor, limit, what in budgets:
+        allowed, retry_after_s = hit_rate_counter(session, actor, "login", limit)
+        if not allowed:
+            raise HTTPException(429, detail=f"too many login attempts {what}; retry after {retry_after_s} s",
+                                headers={"Retry-After": str(retry_after_s)})
+
+
 @router.post("/api/v1/auth/login", response_model=LoginOut, tags=["auth"],
              responses={401: {"description": "Wrong username or password"},
                         429: {"description": "Too many attempts for this username"}})
-def login(body: LoginIn, response: Response, session: SessionDep) -> LoginOut:
+def login(body: LoginIn, request: Request, response: Response, session: SessionDep) -> LoginOut:
     """Log in with username and password; sets the session cookie and the CSRF cookie."""
-    allowed, retry_after_s = hit_rate_counter(session, f"login:{body.username.lower()}", "login",
-                                              LOGIN_ATTEMPTS_PER_MINUTE)
-    if not allowed:
-        raise HTTPException(429, detail=f"too many login attempts for this username; retry after {retry_after_s} s",
-                            headers={"Retry-After": str(retry_after_s)})
+    _count_login_attempt(session, body.username, request.client.host if request.client else "unknown")
     user = service.authenticate_password(session, body.username, body.password)
     if user is None:
         raise HTTPException(401, detail="invalid username or password", headers={"WWW-Authenticate": "Bearer"})

@@ -232,6 +232,27 @@ def test_login_attempts_are_rate_limited_per_username(client):
     assert r.status_code == 429 and int(r.headers["Retry-After"]) >= 1
 
 
+def test_login_guesses_from_one_address_do_not_lock_the_user_out_elsewhere(client, monkeypatch):
+    from app.labs import routes
+
+    make_user()
+    attacker = TestClient(client.app, client=("203.0.113.7", 40000))
+    codes = [login(attacker, password="wrong password!!").status_code for _ in range(11)]
+    assert codes[:10] == [401] * 10 and codes[10] == 429
+    assert "from this address" in login(attacker).json()["detail"]
+    owner = TestClient(client.app, client=("198.51.100.20", 40001))
+    assert login(owner).status_code == 200
+
+    # Many addresses together still meet the username's own budget.
+    monkeypatch.setattr(routes, "LOGIN_ATTEMPTS_PER_USERNAME_PER_MINUTE", 14)
+    others = [TestClient(client.app, client=(f"192.0.2.{i}", 40002)) for i in range(3)]
+    codes = [login(c, password="wrong password!!").status_code for c in others]
+    r = login(TestClient(client.app, client=("192.0.2.99", 40003)))
+    # 10 + 1 (attacker) + 1 (owner) + 3 = 15 attempts on the username: over 14.
+    assert codes[:2] == [401, 401] and r.status_code == 429
+    assert "for this username;" in r.json()["detail"]
+
+
 def test_admin_creates_users_in_own_lab_with_validation(client):
     make_user("boss", role="admin")
     csrf = login(client, "boss").json()["csrf_token"]
