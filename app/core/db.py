@@ -86,18 +86,20 @@ SQLITE_WRITE_WAIT_S = 30.0
 _SQLITE_WRITE_LOCKS: weakref.WeakKeyDictionary[Engine, threading.Lock] = weakref.WeakKeyDictionary()
 
 
-def sqlite_write_lock(engine: Engine) -> threading.Lock | None:
-    """The lock :func:`_queue_sqlite_writers` gave ``engine``, None for PostgreSQL."""
-    return _SQLITE_WRITE_LOCKS.get(engine)
 _WRITE_VERBS = ("INSERT", "UPDATE", "DELETE", "REPLACE")
 
 
+def sqlite_write_lock(engine: Engine) -> threading.Lock | None:
+    """The lock :func:`_queue_sqlite_writers` gave ``engine``, None for PostgreSQL."""
+    return _SQLITE_WRITE_LOCKS.get(engine)
+
+
 def _queue_sqlite_writers(engine: Engine) -> None:
-    """Make this process's write transactions on ``engine`` take turns on a lock, in arrival order.
+    """Make this process's write transactions on ``engine`` take turns on a lock.
 
     SQLite has one writer at a time. Left to itself, a connection that finds the file locked sleeps
     in its busy handler (1, 2, 5 ... 100 ms) and retries, so under concurrent uploads a few writers
-    keep losing: 4 clients gave a p50 of 18 ms and a p95 of 90 ms. Here a transaction takes the
+    keep losing: 4 clients gave a p50 of 18 ms and a p95 of 66-101 ms. Here a transaction takes the
     lock at its first write statement, the point where SQLite would take its own write lock, and
     gives it back once its COMMIT or ROLLBACK has run (or its connection is closed or invalidated),
     so threads queue instead. Other processes (the worker, more API processes) still meet the busy handler.
@@ -105,9 +107,11 @@ def _queue_sqlite_writers(engine: Engine) -> None:
     lock = _SQLITE_WRITE_LOCKS[engine] = threading.Lock()
     holding: set[int] = set()  # id() of the DBAPI connection whose transaction holds the lock
 
-    def release(dbapi_conn: sqlite3.Connection) -> None:
+    def release(dbapi_conn) -> None:  # noqa: ANN001
+        # The dialect's do_commit/do_rollback get the pool's proxy, the pool events the connection.
+        raw = getattr(dbapi_conn, "dbapi_connection", dbapi_conn)
         try:
-            holding.remove(id(dbapi_conn))
+            holding.remove(id(raw))
         except KeyError:
             return
         lock.release()
@@ -128,13 +132,13 @@ def _queue_sqlite_writers(engine: Engine) -> None:
     dialect = engine.dialect
     commit, rollback = dialect.do_commit, dialect.do_rollback
 
-    def do_commit(dbapi_conn: sqlite3.Connection) -> None:
+    def do_commit(dbapi_conn) -> None:  # noqa: ANN001
         try:
             commit(dbapi_conn)
         finally:
             release(dbapi_conn)
 
-    def do_rollback(dbapi_conn: sqlite3.Connection) -> None:
+    def do_rollback(dbapi_conn) -> None:  # noqa: ANN001
         try:
             rollback(dbapi_conn)
         finally:

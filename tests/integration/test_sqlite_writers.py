@@ -39,6 +39,19 @@ def test_a_read_does_not_take_the_lock_a_write_does_until_commit(engine):
         assert not lock.locked()
 
 
+def test_the_lock_is_given_back_at_commit_not_only_when_the_connection_returns(engine):
+    lock = db.sqlite_write_lock(engine)
+    with engine.connect() as conn:
+        conn.execute(insert(Lab).values(**_lab("writers-connection-1")))
+        assert lock.locked()
+        conn.commit()
+        assert not lock.locked()  # still checked out
+        conn.execute(insert(Lab).values(**_lab("writers-connection-2")))
+        assert lock.locked()
+        conn.rollback()
+        assert not lock.locked()
+
+
 @pytest.mark.parametrize("ending", ["rollback", "close", "integrity_error"])
 def test_every_other_ending_gives_the_lock_back(engine, ending):
     lock = db.sqlite_write_lock(engine)
