@@ -64,6 +64,7 @@ ResourceId = Annotated[int, Path(ge=1, le=MAX_DB_INT, description="Resource id (
 # Writing last_used_at on every request would turn every read into a write; a coarse stamp is enough.
 LAST_USED_RESOLUTION = timedelta(minutes=5)
 RATE_WINDOW_S = 60
+_wall_clock = time.time  # the rate windows' clock; tests hold it inside one window
 
 
 @dataclass(frozen=True)
@@ -319,7 +320,7 @@ def hit_rate_counter(session: Session, actor: str, bucket: str, limit: int, wind
     retry_after_s : int
         Seconds until the window ends (meaningful when not allowed).
     """
-    now_s = time.time() if now_s is None else now_s
+    now_s = _wall_clock() if now_s is None else now_s
     window_start = int(now_s // window_s) * window_s
     values = {"principal": actor[:64], "bucket": bucket, "window_start": window_start, "count": 1}
     dialect = session.get_bind().dialect.name

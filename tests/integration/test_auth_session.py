@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import secrets
+import time
 from datetime import timedelta
 
 import pytest
@@ -223,7 +224,14 @@ def test_readonly_user_session_cannot_write(client):
     assert r.status_code == 403
 
 
-def test_login_attempts_are_rate_limited_per_username(client):
+@pytest.fixture()
+def one_rate_window(monkeypatch):
+    """Every attempt of the test in one fixed rate window, whatever the time of day."""
+    now_s = (time.time() // security.RATE_WINDOW_S) * security.RATE_WINDOW_S + 1.0
+    monkeypatch.setattr(security, "_wall_clock", lambda: now_s)
+
+
+def test_login_attempts_are_rate_limited_per_username(client, one_rate_window):
     make_user()
     codes = [login(client, password="wrong password!!").status_code for _ in range(12)]
     assert codes.count(401) >= 10 and codes[-1] == 429
@@ -232,7 +240,7 @@ def test_login_attempts_are_rate_limited_per_username(client):
     assert r.status_code == 429 and int(r.headers["Retry-After"]) >= 1
 
 
-def test_login_guesses_from_one_address_do_not_lock_the_user_out_elsewhere(client, monkeypatch):
+def test_login_guesses_from_one_address_do_not_lock_the_user_out_elsewhere(client, monkeypatch, one_rate_window):
     from app.labs import routes
 
     make_user()
