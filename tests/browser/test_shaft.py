@@ -50,7 +50,9 @@ def test_library_is_keyboard_reachable_and_sorts_on_the_server(page, live_server
     page.focus("th button[data-sort=mass_g]")
     page.keyboard.press("Enter")
     page.wait_for_url("**sort=mass_g**")
-    page.wait_for_selector("#shaft-table tbody tr")
+    # The table is redrawn when the sorted page arrives; wait for its rows, not for the old ones.
+    page.wait_for_function("document.querySelectorAll('#shaft-table tbody tr').length === 2 && "
+                           "document.querySelector('#shaft-table tbody tr td:nth-child(2)').innerText === 'Kb light'")
     names = page.locator("#shaft-table tbody tr td:nth-child(2)").all_inner_texts()
     assert names == ["Kb light", "Kb heavy"]
     page.focus("th button[data-sort=mass_g]")
