@@ -21,6 +21,14 @@ def fill_metadata(page, name: str) -> None:
     page.fill("#field-mass_g", "65")
 
 
+
+def open_sample_upload(page, name: str) -> None:
+    """The Upload page with the sample CSV loaded and previewed, and the metadata filled in."""
+    page.goto("/#/upload")
+    page.set_input_files("#upload-file", str(SAMPLE_CSV))
+    page.wait_for_function("document.querySelector('#upload-preview-chart')?.data?.length === 2")
+    fill_metadata(page, name)
+
 def test_upload_sample_csv_shows_preview_then_chart_and_frequency_table(page, shot):
     page.goto("/#/upload")
     page.set_input_files("#upload-file", str(SAMPLE_CSV))
@@ -79,10 +87,7 @@ def record_posts(page) -> list[dict]:
 
 def test_measured_frequencies_go_with_the_file_as_multipart_and_give_percent_error(page, live_server, shot):
     posts = record_posts(page)
-    page.goto("/#/upload")
-    page.set_input_files("#upload-file", str(SAMPLE_CSV))
-    page.wait_for_function("document.querySelector('#upload-preview-chart')?.data?.length === 2")
-    fill_metadata(page, "Measured upload")
+    open_sample_upload(page, "Measured upload")
     measured_cpm = {991: 300.0, 787: 380.0, 584: 520.0, 381: 860.0}
     for mm, cpm in measured_cpm.items():
         page.fill(f"#measured-{mm}", str(cpm))
@@ -138,10 +143,7 @@ def test_a_bad_csv_with_measured_frequencies_gets_the_server_csv_parsers_row(pag
 
 
 def test_a_frequency_the_server_refuses_is_shown_on_its_zone(page):
-    page.goto("/#/upload")
-    page.set_input_files("#upload-file", str(SAMPLE_CSV))
-    page.wait_for_function("document.querySelector('#upload-preview-chart')?.data?.length === 2")
-    fill_metadata(page, "Too fast")
+    open_sample_upload(page, "Too fast")
     page.fill("#measured-991", "300")
     page.fill("#measured-787", "2500")  # above MeasuredFrequency's 2000 cpm bound; the page does not check it
     page.click("#upload-save")
@@ -152,10 +154,7 @@ def test_a_frequency_the_server_refuses_is_shown_on_its_zone(page):
 
 
 def test_a_metadata_error_from_the_api_is_shown_on_its_field(page):
-    page.goto("/#/upload")
-    page.set_input_files("#upload-file", str(SAMPLE_CSV))
-    page.wait_for_function("document.querySelector('#upload-preview-chart')?.data?.length === 2")
-    fill_metadata(page, "Too heavy")
+    open_sample_upload(page, "Too heavy")
     page.fill("#field-mass_g", "600")
     page.click("#upload-save")
     page.wait_for_selector("#field-mass_g[aria-invalid=true]")
