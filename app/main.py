@@ -20,7 +20,7 @@ from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 from sqlalchemy.exc import DataError
 
-from app.core.db import dispose_async_read_engine
+from app.core.db import ReadPathUnavailable, dispose_async_read_engine
 from app.core.limits import RequestLimits
 from app.core.settings import get_settings
 from app.shafts.errors import ConflictError, InputError, NotFoundError
@@ -84,6 +84,11 @@ def _install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(ConflictError)
     async def _conflict(_request: Request, exc: ConflictError) -> JSONResponse:
         return JSONResponse({"detail": [exc.to_detail()]}, status_code=409)
+
+    @app.exception_handler(ReadPathUnavailable)
+    async def _database_unavailable(_request: Request, exc: ReadPathUnavailable) -> JSONResponse:
+        return JSONResponse({"detail": f"database unavailable: {exc}; retry shortly"}, status_code=503,
+                            headers={"Retry-After": "5"})
 
 
 @asynccontextmanager

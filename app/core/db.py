@@ -19,9 +19,10 @@ from datetime import UTC, datetime
 from typing import Annotated, TypeVar
 
 from fastapi import Depends
+from fastapi.concurrency import run_in_threadpool
 from sqlalchemy import DateTime, MetaData, create_engine, event
 from sqlalchemy.engine import Connection, Engine
-from sqlalchemy.exc import DBAPIError
+from sqlalchemy.exc import DBAPIError, OperationalError
 from sqlalchemy.ext.asyncio import AsyncEngine, create_async_engine
 from sqlalchemy.orm import DeclarativeBase, Session, sessionmaker
 
@@ -202,24 +203,38 @@ class _AsyncReadPath:
 
 
 # An asyncio connection belongs to the event loop that opened it: one engine per loop. A server
-# process has one loop; a test client without a lifespan makes a loop per request, and a loop's
-# engine goes with the loop.
-_async_read_paths: weakref.WeakKeyDictionary[asyncio.AbstractEventLoop, _AsyncReadPath] = weakref.WeakKeyDictionary()
+# process has one loop; a test client without a lifespan makes a loop per request. Keyed by id()
+# and dropped once its loop has closed: the engine's connections refer to their loop, so a weak
+# key would never be freed.
+_async_read_paths: dict[int, tuple[weakref.ref, _AsyncReadPath]] = {}
 # Reads of one process at the server at once. Two cores: more only adds server processes that
 # compete for them (GET one shaft, 32 clients, 1 API process: 2 -> 1,345/s, 4 -> 1,450-1,557/s,
 # 8 -> 1,431-1,516/s with a longer tail).
 ASYNC_READ_CONNECTIONS = 4
+# A read that cannot start and finish in this long (queue, connect, server) answers 503: every
+# request authenticates through this path, so a stalled database must not stall the process.
+READ_DEADLINE_S = 5.0
+READ_CONNECT_TIMEOUT_S = 3
+
+
+class ReadPathUnavailable(RuntimeError):
+    """The database did not answer a fast-path read in time, or failed it (the API answers 503)."""
 
 
 def _async_read_path() -> _AsyncReadPath:
     loop = asyncio.get_running_loop()
-    path = _async_read_paths.get(loop)
-    if path is None:
-        options = f"-c statement_timeout={READ_STATEMENT_TIMEOUT_MS} -c default_transaction_read_only=on"
-        engine = create_async_engine(get_settings().resolved_database_url, isolation_level="AUTOCOMMIT",
-                                     pool_size=ASYNC_READ_CONNECTIONS, max_overflow=0,
-                                     connect_args={"options": options})
-        path = _async_read_paths[loop] = _AsyncReadPath(engine, asyncio.Semaphore(ASYNC_READ_CONNECTIONS))
+    entry = _async_read_paths.get(id(loop))
+    if entry is not None and entry[0]() is loop:
+        return entry[1]
+    for key, (ref, _path) in list(_async_read_paths.items()):
+        if ref() is None or ref().is_closed():
+            del _async_read_paths[key]
+    options = f"-c statement_timeout={READ_STATEMENT_TIMEOUT_MS} -c default_transaction_read_only=on"
+    engine = create_async_engine(get_settings().resolved_database_url, isolation_level="AUTOCOMMIT",
+                                 pool_size=ASYNC_READ_CONNECTIONS, max_overflow=0, pool_timeout=READ_DEADLINE_S,
+                                 connect_args={"options": options, "connect_timeout": READ_CONNECT_TIMEOUT_S})
+    path = _AsyncReadPath(engine, asyncio.Semaphore(ASYNC_READ_CONNECTIONS))
+    _async_read_paths[id(loop)] = (weakref.ref(loop), path)
     return path
 
 
@@ -230,9 +245,9 @@ def async_read_engine() -> AsyncEngine:
 
 async def dispose_async_read_engine() -> None:
     """Close the running loop's read connections (the app's shutdown)."""
-    path = _async_read_paths.pop(asyncio.get_running_loop(), None)
-    if path is not None:
-        await path.engine.dispose()
+    entry = _async_read_paths.pop(id(asyncio.get_running_loop()), None)
+    if entry is not None:
+        await entry[1].engine.dispose()
 
 
 async def run_read(fn: Callable[[Connection], T]) -> T:
@@ -245,22 +260,34 @@ async def run_read(fn: Callable[[Connection], T]) -> T:
     - SQLite: ``fn`` runs on the loop itself. A reader in WAL mode never waits for a writer, and
       the read is a few B-tree lookups in a local file.
     - PostgreSQL: ``fn`` runs on an asyncio connection (``AsyncConnection.run_sync``), so the loop
-      serves other requests while the server works; the statement timeout bounds a stuck read.
+      serves other requests while the server works. Queueing, connecting and the query together
+      get ``READ_DEADLINE_S``; a read that misses it, or that the server fails (statement timeout,
+      connection refused), raises :class:`ReadPathUnavailable`, which the API answers with 503.
 
     The connections are read-only on both databases, and in autocommit: a single SELECT is its
     own snapshot, with no BEGIN or ROLLBACK round trip. A connection the server dropped (restart,
     termination) fails once and the read is retried on a fresh one.
     """
-    for attempt in (1, 2):
-        try:
-            if get_settings().is_sqlite:
+    if get_settings().is_sqlite:
+        for attempt in (1, 2):
+            try:
                 with read_engine().connect() as conn:
                     return fn(conn)
+            except DBAPIError as exc:
+                if attempt == 2 or not exc.connection_invalidated:
+                    raise
+    for attempt in (1, 2):
+        try:
             path = _async_read_path()
-            async with path.slots, path.engine.connect() as aconn:
-                return await aconn.run_sync(fn)
+            async with asyncio.timeout(READ_DEADLINE_S):
+                async with path.slots, path.engine.connect() as aconn:
+                    return await aconn.run_sync(fn)
+        except TimeoutError:
+            raise ReadPathUnavailable(f"the database did not answer within {READ_DEADLINE_S:g} s") from None
         except DBAPIError as exc:
             if attempt == 2 or not exc.connection_invalidated:
+                if isinstance(exc, OperationalError):
+                    raise ReadPathUnavailable(f"the database failed the read: {exc.orig}") from exc
                 raise
     raise AssertionError("unreachable")
 
@@ -319,8 +346,10 @@ async def get_session() -> AsyncIterator[Session]:
 
     An async generator although the session is synchronous: a sync generator dependency costs
     two thread-pool hand-offs per request (enter and exit), a third of a GET's CPU under load.
-    Making a session opens no connection; the ``close()`` here, on the event loop, is at most the
-    ROLLBACK of a read transaction a route left open (a write route has committed already).
+    Making a session opens no connection, and closing one whose transaction has ended does no
+    I/O, so those two stay on the event loop; a transaction still open (a read route that did not
+    end it, a write route that failed after a flush) is rolled back in the thread pool, so a slow
+    ROLLBACK never holds the loop.
     """
     session = session_factory()()
     try:
@@ -328,7 +357,10 @@ async def get_session() -> AsyncIterator[Session]:
     finally:
         # close() rolls back whatever is open, and unlike rollback() it also copes with a session
         # left mid-commit by an error (e.g. a pool timeout), which would otherwise raise here.
-        session.close()
+        if session.in_transaction():
+            await run_in_threadpool(session.close)
+        else:
+            session.close()
 
 
 SessionDep = Annotated[Session, Depends(get_session)]

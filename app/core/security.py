@@ -32,7 +32,7 @@ from typing import Annotated, Any
 
 from fastapi import Depends, HTTPException, Path, Request, status
 from fastapi.concurrency import run_in_threadpool
-from sqlalchemy import bindparam, delete, select, update
+from sqlalchemy import bindparam, delete, event, select, update
 from sqlalchemy.dialects.postgresql import insert as pg_insert
 from sqlalchemy.dialects.sqlite import insert as sqlite_insert
 from sqlalchemy.engine import Connection
@@ -186,10 +186,31 @@ _SESSION_AND_USER = (select(_W.csrf_token, _W.expires_at, _W.revoked_at, _U.id.l
 
 
 def forget_api_key(key_id: int) -> None:
-    """Drop a key from this process's cache of verified keys (called when it is revoked)."""
+    """Drop a key from this process's cache of verified keys."""
     for digest, (_deadline, principal) in list(_verified_keys.items()):
         if principal.api_key_id == key_id:
             _verified_keys.pop(digest, None)
+
+
+_FORGET_AT_COMMIT = "shaftlab_api_keys_to_forget"
+
+
+def forget_api_key_at_commit(session: Session, key_id: int) -> None:
+    """Forget the key now and again once ``session`` commits its revocation: a request that
+    verified the key in between read the row before the commit and cached it again."""
+    forget_api_key(key_id)
+    session.info.setdefault(_FORGET_AT_COMMIT, set()).add(key_id)
+
+
+@event.listens_for(Session, "after_commit")
+def _forget_revoked_keys(session: Session) -> None:
+    for key_id in session.info.pop(_FORGET_AT_COMMIT, ()):
+        forget_api_key(key_id)
+
+
+@event.listens_for(Session, "after_rollback")
+def _keep_unrevoked_keys(session: Session) -> None:
+    session.info.pop(_FORGET_AT_COMMIT, None)
 
 
 def _stamp_last_used(key_id: int, when: datetime) -> None:

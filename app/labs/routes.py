@@ -37,9 +37,11 @@ from app.labs.schemas import (
 
 router = APIRouter()
 
-# Guessing passwords is slow anyway (argon2), but a budget per username stops an online attack cold.
+# Guessing passwords is slow anyway (argon2); these budgets bound an online guess at 30 a minute
+# per username, however many addresses it comes from, while guesses from one address (10 a minute)
+# cannot lock the user out of the others. Three or more addresses (or a rotated IPv6 prefix) can.
 LOGIN_ATTEMPTS_PER_MINUTE = 10  # per username and client address
-LOGIN_ATTEMPTS_PER_USERNAME_PER_MINUTE = 100  # per username, from all addresses together
+LOGIN_ATTEMPTS_PER_USERNAME_PER_MINUTE = 30  # per username, from all addresses together
 
 
 def _identity_error(exc: service.IdentityError) -> HTTPException:
@@ -188,7 +190,8 @@ def create_api_key(body: ApiKeyCreate, session: SessionDep, principal: AdminPrin
 
 @router.post("/api/v1/lab/api-keys/{api_key_id}/revoke", response_model=ApiKeyOut, tags=["lab admin"])
 def revoke_api_key(api_key_id: ResourceId, session: SessionDep, principal: AdminPrincipal) -> ApiKey:
-    """Revoke a key: from the next request on it gets 401. Revoking twice is harmless."""
+    """Revoke a key: through this API process it gets 401 from the next request on, through the
+    lab's other API processes within ``API_KEY_CACHE_S``. Revoking twice is harmless."""
     try:
         key = service.revoke_api_key(session, principal.lab_id, api_key_id)
     except service.NotFoundError as exc:

@@ -20,7 +20,13 @@ from sqlalchemy import delete, or_, select
 from sqlalchemy.orm import Session
 
 from app.core.db import utcnow
-from app.core.security import forget_api_key, generate_api_key, new_csrf_token, new_session_token, sha256_hex
+from app.core.security import (
+    forget_api_key_at_commit,
+    generate_api_key,
+    new_csrf_token,
+    new_session_token,
+    sha256_hex,
+)
 from app.core.settings import get_settings
 from app.labs.models import ROLES, SCOPES, ApiKey, Lab, User, WebSession
 
@@ -190,7 +196,7 @@ def revoke_api_key(session: Session, lab_id: int, key_id: int) -> ApiKey:
     if key.revoked_at is None:
         key.revoked_at = utcnow()
         session.flush()
-    forget_api_key(key.id)
+    forget_api_key_at_commit(session, key.id)
     return key
 
 

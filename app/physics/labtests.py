@@ -624,7 +624,8 @@ def run_lab_suite_converged(profile: EIProfile, config: LabSuiteConfig | None = 
     fraction of the test length) changes by at most ``rtol`` relative, or when the next mesh would
     go below ``min_element_mm``. Element edges always include the profile's region edges
     (:func:`app.physics.beam.mesh_nodes`). The default 25 mm mesh usually passes at the first
-    comparison (50 mm against 25 mm), so this costs about 1.5 suites.
+    comparison (50 mm against 25 mm); the coarse mesh costs nearly as much as the fine one, so that
+    is about 2 suites.
 
     Parameters
     ----------
@@ -646,6 +647,8 @@ def run_lab_suite_converged(profile: EIProfile, config: LabSuiteConfig | None = 
     config = config or LabSuiteConfig()
     _positive(rtol, "rtol")
     _positive(min_element_mm, "min_element_mm")
+    # The mesh asked for is always solved, even below min_element_mm.
+    min_element_mm = min(min_element_mm, config.max_element_mm)
     sizes = [2.0 * config.max_element_mm]
     results = [run_lab_suite(profile, replace(config, max_element_mm=sizes[0]))]
     changes: list[float] = []

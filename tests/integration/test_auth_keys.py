@@ -175,6 +175,18 @@ def test_a_key_revoked_by_another_process_stops_working_within_the_cache_time(mi
     security.get_settings.cache_clear()
 
 
+def test_a_key_verified_while_its_revocation_commits_is_forgotten_at_the_commit(mini):
+    lab_id, key_id, plaintext = make_lab_key("lab-a")
+    assert mini.get("/read", headers=bearer(plaintext)).status_code == 200
+    with session_scope() as s:
+        service.revoke_api_key(s, lab_id, key_id)
+        s.flush()
+        # Not committed yet: a request now still finds the key live, and caches it again.
+        assert mini.get("/read", headers=bearer(plaintext)).status_code == 200
+    r = mini.get("/read", headers=bearer(plaintext))
+    assert r.status_code == 401 and r.json()["detail"] == "API key revoked"
+
+
 def test_last_used_is_stamped_once_per_resolution_not_per_request(mini):
     _, key_id, plaintext = make_lab_key("lab-a")
     with session_scope() as s:

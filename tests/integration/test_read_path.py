@@ -103,3 +103,28 @@ def test_get_survives_the_server_dropping_its_read_connection(pg_client, pg_url)
     r = pg_client.get(f"/api/v1/shafts/{shaft['id']}", headers=headers)
     assert r.status_code == 200, r.text
     assert r.json()["id"] == shaft["id"]
+
+
+@pytest.mark.pg
+def test_a_read_the_database_cannot_answer_is_a_503_not_a_hang(pg_client, pg_url):
+    """A table lock (as a migration takes) holds the read: the statement timeout cancels it and
+    the client gets a 503 with Retry-After instead of waiting on a stalled process."""
+    import time
+
+    headers = _new_lab_key()
+    shaft = _upload(pg_client, headers)
+    assert pg_client.get(f"/api/v1/shafts/{shaft['id']}", headers=headers).status_code == 200
+    locker = create_engine(pg_url)
+    try:
+        with locker.connect() as conn:
+            conn.execute(text("LOCK TABLE shafts IN ACCESS EXCLUSIVE MODE"))
+            started = time.monotonic()
+            r = pg_client.get(f"/api/v1/shafts/{shaft['id']}", headers=headers)
+            waited_s = time.monotonic() - started
+            conn.rollback()
+    finally:
+        locker.dispose()
+    assert r.status_code == 503, r.text
+    assert r.headers["Retry-After"] == "5" and "database unavailable" in r.json()["detail"]
+    assert waited_s < db.READ_DEADLINE_S + 2.0
+    assert pg_client.get(f"/api/v1/shafts/{shaft['id']}", headers=headers).status_code == 200

@@ -399,6 +399,13 @@ def test_refinement_reports_when_it_runs_out_of_sizes():
     assert mesh.to_dict()["converged"] is False
 
 
+def test_refinement_always_solves_the_mesh_asked_for():
+    from app.physics.labtests import run_lab_suite_converged
+
+    result, mesh = run_lab_suite_converged(uniform(), LabSuiteConfig(max_element_mm=2.0))
+    assert result.config.max_element_mm <= 2.0 and mesh.element_mm[:2] == (4.0, 2.0)
+
+
 @pytest.mark.parametrize("kwargs, field_name", [({"rtol": 0.0}, "rtol"), ({"rtol": float("nan")}, "rtol"),
                                                 ({"min_element_mm": -1.0}, "min_element_mm")])
 def test_refinement_settings_are_validated(kwargs, field_name):
