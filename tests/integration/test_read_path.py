@@ -128,3 +128,18 @@ def test_a_read_the_database_cannot_answer_is_a_503_not_a_hang(pg_client, pg_url
     assert r.headers["Retry-After"] == "5" and "database unavailable" in r.json()["detail"]
     assert waited_s < db.READ_DEADLINE_S + 2.0
     assert pg_client.get(f"/api/v1/shafts/{shaft['id']}", headers=headers).status_code == 200
+
+
+@pytest.mark.pg
+def test_a_closed_loops_read_engine_is_dropped(pg_client):
+    """Each test client loop gets its own asyncio engine; once the loop has closed, the next
+    loop's first read drops it, so loops do not pile up engines and server connections."""
+    from sqlalchemy import text as sql
+
+    async def many_reads() -> None:
+        await asyncio.gather(*(db.run_read(lambda conn: conn.execute(sql("SELECT pg_sleep(0.01)")).all())
+                               for _ in range(8)))
+
+    for _ in range(3):
+        _run(many_reads())
+    assert len(db._async_read_paths) <= 2  # the last closed loop's, and the test client's own
