@@ -345,7 +345,8 @@ async def get_session() -> AsyncIterator[Session]:
     left uncommitted is rolled back here.
 
     An async generator although the session is synchronous: a sync generator dependency costs
-    two thread-pool hand-offs per request (enter and exit), a third of a GET's CPU under load.
+    two thread-pool hand-offs per request (enter and exit). On its own that changed nothing
+    measurable; the GET path gained once every hand-off was gone (docs/notes/issue-3.md).
     Making a session opens no connection, and closing one whose transaction has ended does no
     I/O, so those two stay on the event loop; a transaction still open (a read route that did not
     end it, a write route that failed after a flush) is rolled back in the thread pool, so a slow
