@@ -183,7 +183,7 @@ def make_read_engine(url: str) -> Engine:
 
 
 def read_engine() -> Engine:
-    """The SQLite read engine of :func:`run_read` (PostgreSQL reads use :func:`async_read_engine`)."""
+    """The SQLite read engine of :func:`run_read` (PostgreSQL reads use one asyncio engine per loop)."""
     global _read_engine
     if _read_engine is None:
         # One connection of the main engine first: it creates the data directory and puts the file
@@ -238,11 +238,6 @@ def _async_read_path() -> _AsyncReadPath:
     return path
 
 
-def async_read_engine() -> AsyncEngine:
-    """The PostgreSQL read engine of the running event loop (psycopg's asyncio connections)."""
-    return _async_read_path().engine
-
-
 async def dispose_async_read_engine() -> None:
     """Close the running loop's read connections (the app's shutdown)."""
     entry = _async_read_paths.pop(id(asyncio.get_running_loop()), None)
@@ -268,16 +263,12 @@ async def run_read(fn: Callable[[Connection], T]) -> T:
     own snapshot, with no BEGIN or ROLLBACK round trip. A connection the server dropped (restart,
     termination) fails once and the read is retried on a fresh one.
     """
-    if get_settings().is_sqlite:
-        for attempt in (1, 2):
-            try:
-                with read_engine().connect() as conn:
-                    return fn(conn)
-            except DBAPIError as exc:
-                if attempt == 2 or not exc.connection_invalidated:
-                    raise
+    sqlite = get_settings().is_sqlite
     for attempt in (1, 2):
         try:
+            if sqlite:
+                with read_engine().connect() as conn:
+                    return fn(conn)
             path = _async_read_path()
             async with asyncio.timeout(READ_DEADLINE_S):
                 async with path.slots, path.engine.connect() as aconn:
@@ -286,7 +277,7 @@ async def run_read(fn: Callable[[Connection], T]) -> T:
             raise ReadPathUnavailable(f"the database did not answer within {READ_DEADLINE_S:g} s") from None
         except DBAPIError as exc:
             if attempt == 2 or not exc.connection_invalidated:
-                if isinstance(exc, OperationalError):
+                if not sqlite and isinstance(exc, OperationalError):
                     raise ReadPathUnavailable(f"the database failed the read: {exc.orig}") from exc
                 raise
     raise AssertionError("unreachable")

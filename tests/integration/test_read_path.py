@@ -29,15 +29,8 @@ def _run(coroutine):
         return pool.submit(asyncio.run, coroutine).result()
 
 
-def _new_lab_key() -> dict[str, str]:
-    import secrets
-
-    from app.labs import service
-
-    with db.session_scope() as s:
-        lab = service.create_lab(s, f"lab-{secrets.token_hex(5)}")
-        _key, plaintext = service.create_api_key(s, lab.id, "read,write,jobs", "fitter", "read path")
-    return {"Authorization": f"Bearer {plaintext}"}
+# The shared fixtures (api_client, lab_key) on the PostgreSQL session database only.
+on_postgresql = pytest.mark.parametrize("database_url", ["postgresql"], indirect=True)
 
 
 def test_read_connections_refuse_writes(app_env):
@@ -71,28 +64,12 @@ def test_get_shaft_is_one_statement_and_matches_the_list_view(api_client, lab_ke
     assert r.status_code == 404
 
 
-@pytest.fixture()
-def pg_client(pg_url, tmp_path, monkeypatch):
-    from fastapi.testclient import TestClient
-
-    from app.main import create_app
-
-    monkeypatch.setenv("DATABASE_URL", pg_url)
-    monkeypatch.setenv("DATA_DIR", str(tmp_path))
-    monkeypatch.delenv("BROKER_URL", raising=False)
-    db.reset_engine()
-    try:
-        with TestClient(create_app()) as client:
-            yield client
-    finally:
-        db.reset_engine()
-
-
 @pytest.mark.pg
-def test_get_survives_the_server_dropping_its_read_connection(pg_client, pg_url):
-    headers = _new_lab_key()
-    shaft = _upload(pg_client, headers)
-    assert pg_client.get(f"/api/v1/shafts/{shaft['id']}", headers=headers).status_code == 200
+@on_postgresql
+def test_get_survives_the_server_dropping_its_read_connection(api_client, lab_key, pg_url):
+    headers = lab_key.headers
+    shaft = _upload(api_client, headers)
+    assert api_client.get(f"/api/v1/shafts/{shaft['id']}", headers=headers).status_code == 200
     admin = create_engine(make_url(pg_url).set(database="postgres"), isolation_level="AUTOCOMMIT")
     with admin.connect() as conn:
         killed = conn.execute(text("SELECT count(pg_terminate_backend(pid)) FROM pg_stat_activity "
@@ -100,26 +77,27 @@ def test_get_survives_the_server_dropping_its_read_connection(pg_client, pg_url)
                               {"db": make_url(pg_url).database}).scalar_one()
     admin.dispose()
     assert killed >= 1
-    r = pg_client.get(f"/api/v1/shafts/{shaft['id']}", headers=headers)
+    r = api_client.get(f"/api/v1/shafts/{shaft['id']}", headers=headers)
     assert r.status_code == 200, r.text
     assert r.json()["id"] == shaft["id"]
 
 
 @pytest.mark.pg
-def test_a_read_the_database_cannot_answer_is_a_503_not_a_hang(pg_client, pg_url):
+@on_postgresql
+def test_a_read_the_database_cannot_answer_is_a_503_not_a_hang(api_client, lab_key, pg_url):
     """A table lock (as a migration takes) holds the read: the statement timeout cancels it and
     the client gets a 503 with Retry-After instead of waiting on a stalled process."""
     import time
 
-    headers = _new_lab_key()
-    shaft = _upload(pg_client, headers)
-    assert pg_client.get(f"/api/v1/shafts/{shaft['id']}", headers=headers).status_code == 200
+    headers = lab_key.headers
+    shaft = _upload(api_client, headers)
+    assert api_client.get(f"/api/v1/shafts/{shaft['id']}", headers=headers).status_code == 200
     locker = create_engine(pg_url)
     try:
         with locker.connect() as conn:
             conn.execute(text("LOCK TABLE shafts IN ACCESS EXCLUSIVE MODE"))
             started = time.monotonic()
-            r = pg_client.get(f"/api/v1/shafts/{shaft['id']}", headers=headers)
+            r = api_client.get(f"/api/v1/shafts/{shaft['id']}", headers=headers)
             waited_s = time.monotonic() - started
             conn.rollback()
     finally:
@@ -127,11 +105,12 @@ def test_a_read_the_database_cannot_answer_is_a_503_not_a_hang(pg_client, pg_url
     assert r.status_code == 503, r.text
     assert r.headers["Retry-After"] == "5" and "database unavailable" in r.json()["detail"]
     assert waited_s < db.READ_DEADLINE_S + 2.0
-    assert pg_client.get(f"/api/v1/shafts/{shaft['id']}", headers=headers).status_code == 200
+    assert api_client.get(f"/api/v1/shafts/{shaft['id']}", headers=headers).status_code == 200
 
 
 @pytest.mark.pg
-def test_a_closed_loops_read_engine_is_dropped(pg_client):
+@on_postgresql
+def test_a_closed_loops_read_engine_is_dropped(api_client):
     """Each test client loop gets its own asyncio engine; once the loop has closed, the next
     loop's first read drops it, so loops do not pile up engines and server connections."""
     from sqlalchemy import text as sql

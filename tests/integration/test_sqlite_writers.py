@@ -13,14 +13,13 @@ from sqlalchemy.orm import Session
 from app.core import db
 from app.labs.models import Lab
 
+# The shared app_env fixture on the SQLite session database only.
+pytestmark = pytest.mark.parametrize("database_url", ["sqlite"], indirect=True)
+
 
 @pytest.fixture()
-def engine(sqlite_url, tmp_path, monkeypatch):
-    monkeypatch.setenv("DATABASE_URL", sqlite_url)
-    monkeypatch.setenv("DATA_DIR", str(tmp_path))
-    db.reset_engine()
-    yield db.get_engine()
-    db.reset_engine()
+def engine(app_env):
+    return db.get_engine()
 
 
 def _lab(name: str) -> dict:
