@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from fastapi import FastAPI, Request
+from fastapi.concurrency import run_in_threadpool
 from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
@@ -23,6 +24,7 @@ from sqlalchemy.exc import DataError
 from app.core.db import ReadPathUnavailable, dispose_async_read_engine
 from app.core.limits import RequestLimits
 from app.core.settings import get_settings
+from app.jobs import service as jobs_service
 from app.shafts.errors import ConflictError, InputError, NotFoundError
 
 ROUTER_MODULES: tuple[str, ...] = (
@@ -93,8 +95,12 @@ def _install_error_handlers(app: FastAPI) -> None:
 
 @asynccontextmanager
 async def _lifespan(_app: FastAPI) -> AsyncIterator[None]:
-    yield
-    await dispose_async_read_engine()
+    jobs_service.start_background_publishing()
+    try:
+        yield
+    finally:
+        await run_in_threadpool(jobs_service.stop_background_publishing)
+        await dispose_async_read_engine()
 
 
 def create_app() -> FastAPI:

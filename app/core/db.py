@@ -9,6 +9,7 @@ concurrent reader + writer processes).
 from __future__ import annotations
 
 import asyncio
+import logging
 import sqlite3
 import threading
 import weakref
@@ -27,6 +28,8 @@ from sqlalchemy.ext.asyncio import AsyncEngine, create_async_engine
 from sqlalchemy.orm import DeclarativeBase, Session, sessionmaker
 
 from app.core.settings import get_settings
+
+log = logging.getLogger("shaftlab.db")
 
 # Stable constraint names, so Alembic migrations are identical on SQLite and PostgreSQL.
 NAMING_CONVENTION = {
@@ -328,6 +331,11 @@ def session_scope() -> Iterator[Session]:
         session.close()
 
 
+# session.info key: callables ``fn(session)`` that a request's session runs at its teardown, after
+# its own transaction has ended (the rate limit counts a request that never committed this way).
+SESSION_TEARDOWN = "shaftlab_teardown"
+
+
 async def get_session() -> AsyncIterator[Session]:
     """FastAPI dependency: one session, hence one transaction, per request.
 
@@ -341,18 +349,31 @@ async def get_session() -> AsyncIterator[Session]:
     Making a session opens no connection, and closing one whose transaction has ended does no
     I/O, so those two stay on the event loop; a transaction still open (a read route that did not
     end it, a write route that failed after a flush) is rolled back in the thread pool, so a slow
-    ROLLBACK never holds the loop.
+    ROLLBACK never holds the loop. So are the ``SESSION_TEARDOWN`` callables, which do I/O.
     """
     session = session_factory()()
     try:
         yield session
     finally:
+        teardown = session.info.pop(SESSION_TEARDOWN, None)
         # close() rolls back whatever is open, and unlike rollback() it also copes with a session
         # left mid-commit by an error (e.g. a pool timeout), which would otherwise raise here.
-        if session.in_transaction():
-            await run_in_threadpool(session.close)
+        if session.in_transaction() or teardown:
+            await run_in_threadpool(_close_and_tear_down, session, teardown or [])
         else:
             session.close()
+
+
+def _close_and_tear_down(session: Session, teardown: list[Callable[[Session], None]]) -> None:
+    session.close()
+    try:
+        for fn in teardown:
+            fn(session)
+    except Exception:
+        # The request's own outcome stands: the response is settled, and this is bookkeeping.
+        log.exception("session teardown failed")
+    finally:
+        session.close()
 
 
 SessionDep = Annotated[Session, Depends(get_session)]

@@ -22,10 +22,12 @@ state (``WriteLimited`` / ``JobLimited`` are the same dependencies under the nam
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import hmac
 import secrets
 import time
+import weakref
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from typing import Annotated, Any
@@ -38,7 +40,7 @@ from sqlalchemy.dialects.sqlite import insert as sqlite_insert
 from sqlalchemy.engine import Connection
 from sqlalchemy.orm import Session
 
-from app.core.db import SessionDep, run_read, utcnow
+from app.core.db import SESSION_TEARDOWN, SessionDep, run_read, utcnow
 from app.core.settings import get_settings
 from app.labs.models import ROLES, SCOPES, ApiKey, RateCounter, User, WebSession
 
@@ -317,6 +319,36 @@ AnyPrincipal = Annotated[Principal, Depends(get_principal)]
 # --- rate limits -----------------------------------------------------------------------------
 
 
+@functools.cache
+def _rate_upsert(dialect_name: str) -> Any:
+    # Built once: a Core statement on the table (no ORM bulk-insert machinery) with bound values.
+    table = RateCounter.__table__
+    insert = pg_insert if dialect_name == "postgresql" else sqlite_insert
+    stmt = insert(table).values(principal=bindparam("principal"), bucket=bindparam("bucket"),
+                                window_start=bindparam("window_start"), count=1)
+    return stmt.on_conflict_do_update(
+        index_elements=["principal", "bucket", "window_start"],
+        set_={"count": table.c.count + 1},
+    ).returning(table.c.count)
+
+
+def _count_hit(session: Session, actor: str, bucket: str, window_s: int, now_s: float) -> tuple[int, int]:
+    """Add one to the actor's counter for the window holding ``now_s``, in the caller's
+    transaction, as its last statement so far (pending ORM changes are flushed first);
+    returns ``(count, retry_after_s)``."""
+    window_start = int(now_s // window_s) * window_s
+    values = {"principal": actor[:64], "bucket": bucket, "window_start": window_start}
+    session.flush()
+    conn = session.connection()
+    count = conn.execute(_rate_upsert(conn.dialect.name), values).scalar_one()
+    if count == 1:
+        # First hit of a new window: this actor's older windows are dead weight.
+        table = RateCounter.__table__
+        conn.execute(delete(table).where(table.c.principal == values["principal"], table.c.bucket == bucket,
+                                         table.c.window_start < window_start))
+    return count, max(1, int(window_start + window_s - now_s + 0.999))
+
+
 def hit_rate_counter(session: Session, actor: str, bucket: str, limit: int, window_s: int = RATE_WINDOW_S,
                      now_s: float | None = None) -> tuple[bool, int]:
     """Count one request in a fixed window shared by every API process, and commit at once.
@@ -341,37 +373,88 @@ def hit_rate_counter(session: Session, actor: str, bucket: str, limit: int, wind
     retry_after_s : int
         Seconds until the window ends (meaningful when not allowed).
     """
-    now_s = _wall_clock() if now_s is None else now_s
-    window_start = int(now_s // window_s) * window_s
-    values = {"principal": actor[:64], "bucket": bucket, "window_start": window_start, "count": 1}
-    dialect = session.get_bind().dialect.name
-    insert = pg_insert if dialect == "postgresql" else sqlite_insert
-    stmt = insert(RateCounter).values(**values)
-    stmt = stmt.on_conflict_do_update(
-        index_elements=["principal", "bucket", "window_start"],
-        set_={"count": RateCounter.count + 1},
-    ).returning(RateCounter.count)
-    count = session.execute(stmt).scalar_one()
-    if count == 1:
-        # First hit of a new window: this actor's older windows are dead weight.
-        session.execute(delete(RateCounter).where(
-            RateCounter.principal == values["principal"], RateCounter.bucket == bucket,
-            RateCounter.window_start < window_start))
+    count, retry_after_s = _count_hit(session, actor, bucket, window_s,
+                                      _wall_clock() if now_s is None else now_s)
     session.commit()
-    retry_after_s = max(1, int(window_start + window_s - now_s + 0.999))
     return count <= limit, retry_after_s
 
 
-def enforce_rate_limit(session: Session, principal: Principal, bucket: str, limit: int) -> None:
-    """Raise 429 with ``Retry-After`` when the principal has used up this minute's budget."""
-    allowed, retry_after_s = hit_rate_counter(session, principal.actor, bucket, limit)
-    if not allowed:
-        raise HTTPException(
-            status.HTTP_429_TOO_MANY_REQUESTS,
-            detail=f"rate limit: at most {limit} {bucket} requests per minute for this "
-                   f"{'API key' if principal.api_key_id is not None else 'user'}; retry after {retry_after_s} s",
-            headers={"Retry-After": str(retry_after_s)},
-        )
+@dataclass
+class _PendingHit:
+    """A write request's hit on its rate budget, counted once: at its session's commit, or at the
+    session's teardown when it never committed."""
+
+    actor: str
+    bucket: str
+    limit: int
+    by_api_key: bool
+    counted: bool = False
+
+
+_PENDING_HIT = "shaftlab_rate_hit"
+# Per engine (a process can hold several databases in tests): (actor, bucket) -> wall-clock end of
+# the window in which that budget ran out. Counts only grow within a window, so once a count over
+# the limit has been seen, further requests of the window are refused before they do any work.
+_spent_budgets: weakref.WeakKeyDictionary[Any, dict[tuple[str, str], float]] = weakref.WeakKeyDictionary()
+
+
+def _rate_limited(hit: _PendingHit, retry_after_s: int) -> HTTPException:
+    return HTTPException(
+        status.HTTP_429_TOO_MANY_REQUESTS,
+        detail=f"rate limit: at most {hit.limit} {hit.bucket} requests per minute for this "
+               f"{'API key' if hit.by_api_key else 'user'}; retry after {retry_after_s} s",
+        headers={"Retry-After": str(retry_after_s)},
+    )
+
+
+def _settle(session: Session, hit: _PendingHit) -> int | None:
+    """Count ``hit`` in the session's open transaction; returns Retry-After when it is over budget."""
+    hit.counted = True
+    now_s = _wall_clock()
+    count, retry_after_s = _count_hit(session, hit.actor, hit.bucket, RATE_WINDOW_S, now_s)
+    if count <= hit.limit:
+        return None
+    _spent_budgets.setdefault(session.get_bind(), {})[(hit.actor, hit.bucket)] = now_s + retry_after_s
+    return retry_after_s
+
+
+def defer_rate_limit(session: Session, principal: Principal, bucket: str, limit: int) -> None:
+    """Count this request against the principal's per-minute ``bucket`` budget, in the request's
+    own transaction (its ``SessionDep`` session).
+
+    The counter is incremented just before the request's first COMMIT, as its last statement, so a
+    PostgreSQL row lock on it is held only for the commit, and a write costs no transaction of its
+    own; the request that makes the count exceed ``limit`` is refused there (429, its work rolled
+    back). A request that never commits (an error, an idempotent replay) is counted on its own when
+    its session is torn down. Once a process has seen the budget spent it refuses the rest of the
+    window at once, before any work.
+    """
+    spent_until = _spent_budgets.get(session.get_bind(), {}).get((principal.actor, bucket))
+    hit = _PendingHit(principal.actor, bucket, limit, principal.api_key_id is not None)
+    if spent_until is not None:
+        now_s = _wall_clock()
+        if now_s < spent_until:
+            raise _rate_limited(hit, max(1, int(spent_until - now_s + 0.999)))
+    session.info[_PENDING_HIT] = hit
+    session.info.setdefault(SESSION_TEARDOWN, []).append(_settle_uncommitted)
+
+
+@event.listens_for(Session, "before_commit")
+def _settle_at_commit(session: Session) -> None:
+    hit = session.info.get(_PENDING_HIT)
+    if hit is None or hit.counted or session.in_nested_transaction():
+        return
+    session.info[SESSION_TEARDOWN].remove(_settle_uncommitted)
+    retry_after_s = _settle(session, hit)
+    if retry_after_s is not None:
+        raise _rate_limited(hit, retry_after_s)
+
+
+def _settle_uncommitted(session: Session) -> None:
+    hit = session.info.pop(_PENDING_HIT, None)
+    if hit is not None and not hit.counted:
+        _settle(session, hit)
+        session.commit()
 
 
 # --- scope and role checks -------------------------------------------------------------------
@@ -384,23 +467,23 @@ async def require_read(principal: AnyPrincipal) -> Principal:
     return principal
 
 
-def require_write(request: Request, session: SessionDep, principal: AnyPrincipal) -> Principal:
+async def require_write(request: Request, session: SessionDep, principal: AnyPrincipal) -> Principal:
     if principal.role == "readonly":
         raise _forbidden("read-only role: writes are not allowed")
     if not principal.can("write"):
         raise _forbidden("this credential lacks the 'write' scope")
     if request.method in UNSAFE_METHODS:
-        enforce_rate_limit(session, principal, "write", get_settings().write_rate_per_minute)
+        defer_rate_limit(session, principal, "write", get_settings().write_rate_per_minute)
     return principal
 
 
-def require_jobs(request: Request, session: SessionDep, principal: AnyPrincipal) -> Principal:
+async def require_jobs(request: Request, session: SessionDep, principal: AnyPrincipal) -> Principal:
     if principal.role == "readonly":
         raise _forbidden("read-only role: starting or cancelling jobs is not allowed")
     if not principal.can("jobs"):
         raise _forbidden("this credential lacks the 'jobs' scope")
     if request.method in UNSAFE_METHODS:
-        enforce_rate_limit(session, principal, "jobs", get_settings().job_rate_per_minute)
+        defer_rate_limit(session, principal, "jobs", get_settings().job_rate_per_minute)
     return principal
 
 

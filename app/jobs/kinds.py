@@ -30,6 +30,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
+from sqlalchemy.orm.util import identity_key
 
 from app.core.settings import get_settings
 from app.physics.profile import ProfileError
@@ -121,6 +122,10 @@ def _probe_combine(_params: ProbeParams, results: list[dict[str, Any]]) -> dict[
 def _measurement_in_lab(session: Session, lab_id: int, measurement_id: int) -> bool:
     from app.shafts.models import MeasurementSet
 
+    # An upload queues the analysis of the set it has just added: no query for that one.
+    known = session.identity_map.get(identity_key(MeasurementSet, measurement_id))
+    if known is not None:
+        return known.lab_id == lab_id
     return session.scalar(select(MeasurementSet.id).where(MeasurementSet.id == measurement_id,
                                                           MeasurementSet.lab_id == lab_id)) is not None
 

@@ -18,6 +18,9 @@ the pool), and a failure to publish (broker down) leaves the job ``queued`` with
 from __future__ import annotations
 
 import logging
+import os
+import queue
+import threading
 from dataclasses import dataclass
 from datetime import datetime, timedelta
 from typing import Any
@@ -104,7 +107,11 @@ def _publish_committed(session: Session, transaction) -> None:  # noqa: ANN001
         return
     job_ids = session.info.pop(_COMMITTED_KEY, None)
     if job_ids:
-        publish(job_ids)
+        publisher = _background_publisher
+        if publisher is not None and publisher.pid == os.getpid():
+            publisher.put(job_ids)
+        else:
+            publish(job_ids)
 
 
 @event.listens_for(Session, "after_soft_rollback")
@@ -141,6 +148,104 @@ def publish(job_ids: list[int]) -> list[int]:
     if sent:
         _mark_published(sent, utcnow())
     return sent
+
+
+class BackgroundPublisher:
+    """One thread that publishes the task messages of committed jobs, so a request that submitted
+    a job (every upload queues its analysis) answers without waiting for the broker.
+
+    Job ids queue in memory and go out in batches, with one ``published_at`` UPDATE per batch
+    instead of a transaction per job. An id lost with the process (killed before its turn) is
+    safe: its job is committed with ``published_at`` NULL, which the reaper publishes.
+    """
+
+    MAX_BATCH = 200
+
+    def __init__(self) -> None:
+        self.pid = os.getpid()
+        self._ids: queue.SimpleQueue[int | threading.Event | None] = queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._run, name="shaftlab-publisher", daemon=True)
+        self._thread.start()
+
+    def put(self, job_ids: list[int]) -> None:
+        for job_id in job_ids:
+            self._ids.put(job_id)
+
+    def stop(self, timeout_s: float) -> bool:
+        """Publish what is queued, then end the thread; False if it did not end within ``timeout_s``."""
+        self._ids.put(None)
+        self._thread.join(timeout_s)
+        return not self._thread.is_alive()
+
+    def wait_idle(self, timeout_s: float) -> bool:
+        """Wait until every id queued before this call has been handled; False on timeout."""
+        reached = threading.Event()
+        self._ids.put(reached)
+        return reached.wait(timeout_s)
+
+    def _run(self) -> None:
+        stopping = False
+        while not stopping:
+            batch: list[int] = []
+            reached: list[threading.Event] = []
+            item = self._ids.get()
+            while True:
+                if item is None:
+                    stopping = True
+                elif isinstance(item, threading.Event):
+                    reached.append(item)
+                else:
+                    batch.append(item)
+                if len(batch) >= self.MAX_BATCH:
+                    break
+                try:
+                    item = self._ids.get_nowait()
+                except queue.Empty:
+                    break
+            if batch:
+                try:
+                    publish(batch)
+                except Exception:  # publish() handles broker errors; anything else must not end the thread
+                    log.exception("jobs %s: publishing failed; the reaper will publish them", batch)
+            for event_ in reached:
+                event_.set()
+
+
+_background_publisher: BackgroundPublisher | None = None
+_background_users = 0
+_background_lock = threading.Lock()
+
+
+def start_background_publishing() -> None:
+    """From now on, this process publishes committed jobs from a :class:`BackgroundPublisher`
+    (the API's startup; nested calls share one thread)."""
+    global _background_publisher, _background_users
+    with _background_lock:
+        _background_users += 1
+        if _background_publisher is None or _background_publisher.pid != os.getpid():
+            _background_publisher = BackgroundPublisher()
+
+
+def wait_until_published(timeout_s: float = 10.0) -> bool:
+    """Wait until the jobs committed so far in this process have been handed to the broker (or
+    failed to be); True at once when publishing is not in the background."""
+    publisher = _background_publisher
+    if publisher is None or publisher.pid != os.getpid():
+        return True
+    return publisher.wait_idle(timeout_s)
+
+
+def stop_background_publishing(timeout_s: float = 10.0) -> None:
+    """Undo one :func:`start_background_publishing`; the last one drains the queue and goes back
+    to publishing in the committing thread."""
+    global _background_publisher, _background_users
+    with _background_lock:
+        _background_users = max(0, _background_users - 1)
+        if _background_users or _background_publisher is None:
+            return
+        publisher, _background_publisher = _background_publisher, None
+    if not publisher.stop(timeout_s):
+        log.warning("the job publisher did not drain within %.0f s; the reaper will publish the rest", timeout_s)
 
 
 def _mark_published(job_ids: list[int], when: datetime | None) -> None:

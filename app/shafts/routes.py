@@ -178,7 +178,7 @@ def create_shaft(body: ShaftCreate, request: Request, session: SessionDep, princ
         shaft = service.create_shaft(session, principal.lab_id, body, body.measurement)
         audit.record(session, principal, "shaft.create", "shaft", shaft.id,
                      {"name": shaft.name, "with_measurement": body.measurement is not None})
-        return 201, _json(service.shaft_out(session, shaft))
+        return 201, _json(shaft)
 
     fingerprint = service.request_fingerprint("POST", request.url.path, body.model_dump(mode="json"))
     return _idempotent(session, principal, idempotency_key, fingerprint, run)
@@ -228,7 +228,7 @@ def upload_shaft(
         shaft = service.create_shaft(session, principal.lab_id, meta, measurement, parsed=parsed)
         audit.record(session, principal, "shaft.create", "shaft", shaft.id,
                      {"name": shaft.name, "file": file.filename, "rows": len(measurement.points)})
-        return 201, _json(service.shaft_out(session, shaft))
+        return 201, _json(shaft)
 
     fingerprint = service.request_fingerprint(
         "POST", request.url.path, {"meta": meta.model_dump(mode="json"), "measurement": measurement.model_dump(mode="json")})

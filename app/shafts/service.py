@@ -370,17 +370,20 @@ def _new_shaft(session: Session, lab_id: int, data: ShaftFields) -> Shaft:
 
 
 def create_shaft(session: Session, lab_id: int, data: ShaftFields, measurement: MeasurementIn | None = None, *,
-                 parsed: ParsedCsv | None = None, loc: tuple = ("body",)) -> Shaft:
-    """A new shaft, with its first measurement set when given.
+                 parsed: ParsedCsv | None = None, loc: tuple = ("body",)) -> ShaftOut:
+    """A new shaft, with its first measurement set when given; returns its API view.
 
     A bad measurement raises after the shaft was flushed; the caller's rollback (one
     transaction per request) removes both.
     """
     shaft = _new_shaft(session, lab_id, data)
+    stats = None
     if measurement is not None:
-        add_measurement(session, lab_id, shaft, measurement, parsed=parsed,
-                        points_loc=(*loc, "measurement", "points"))
-    return shaft
+        m, _created = add_measurement(session, lab_id, shaft, measurement, parsed=parsed,
+                                      points_loc=(*loc, "measurement", "points"))
+        stats = (1, m.id)
+    # A new shaft's statistics are known: no query for them.
+    return _out(shaft, stats)
 
 
 def update_shaft(session: Session, lab_id: int, shaft_id: int, data: ShaftUpdate) -> Shaft:

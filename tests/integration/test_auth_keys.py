@@ -5,17 +5,18 @@ from __future__ import annotations
 import secrets
 
 import pytest
-from fastapi import FastAPI
+from fastapi import FastAPI, HTTPException
 from fastapi import routing as fastapi_routing
 from fastapi.testclient import TestClient
 from sqlalchemy import select
 
 from app.core import security
-from app.core.db import session_scope
+from app.core.db import SessionDep, session_scope
 from app.labs import service
 from app.labs.models import ApiKey, RateCounter
 
 SUFFIX = {"value": ""}
+WRITES_RUN: list[str | None] = []
 
 
 @pytest.fixture()
@@ -71,15 +72,25 @@ def mini(db):
         return {"lab_id": p.lab_id, "scopes": sorted(p.scopes), "role": p.role}
 
     @app.post("/write")
-    def write(p: security.WritePrincipal) -> dict:
+    def write(p: security.WritePrincipal, session: SessionDep, lab: str | None = None) -> dict:
+        # Like the app's write routes: the work and the commit (where the rate limit is counted).
+        WRITES_RUN.append(lab)
+        if lab is not None:
+            service.create_lab(session, lab)
+        session.commit()
         return {"ok": True}
+
+    @app.post("/write-bad")
+    def write_bad(p: security.WritePrincipal) -> dict:
+        raise HTTPException(422, "bad input")
 
     @app.get("/write-get")
     def write_get(p: security.WritePrincipal) -> dict:
         return {"ok": True}
 
     @app.post("/jobs")
-    def jobs(p: security.JobsPrincipal) -> dict:
+    def jobs(p: security.JobsPrincipal, session: SessionDep) -> dict:
+        session.commit()
         return {"ok": True}
 
     @app.post("/admin")
@@ -272,35 +283,65 @@ def test_every_state_changing_route_of_the_app_refuses_a_read_only_key(client):
     assert checked >= 4  # at least the lab admin routes
 
 
+def _hold_rate_clock(monkeypatch) -> None:
+    # Inside one window: a minute boundary during the burst would restart the count.
+    now_s = (int(security.time.time()) // 60) * 60 + 10.0
+    monkeypatch.setattr(security, "_wall_clock", lambda: now_s)
+
+
+def _lab_exists(name: str) -> bool:
+    with session_scope() as s:
+        return s.scalar(select(service.Lab.id).where(service.Lab.name == name)) is not None
+
+
 def test_write_rate_limit_gives_429_with_retry_after_and_gets_are_free(mini, monkeypatch):
     monkeypatch.setenv("WRITE_RATE_PER_MINUTE", "3")
     security.get_settings.cache_clear()
+    _hold_rate_clock(monkeypatch)
     _, _, plaintext = make_lab_key("lab-a")
     _, _, other = make_lab_key("lab-a")
     for _ in range(5):
         assert mini.get("/write-get", headers=bearer(plaintext)).status_code == 200
-    codes = [mini.post("/write", headers=bearer(plaintext)).status_code for _ in range(4)]
-    if codes != [200, 200, 200, 429]:
-        # A minute boundary fell inside the burst; the counter restarted, which is correct too.
-        codes = [mini.post("/write", headers=bearer(plaintext)).status_code for _ in range(4)]
-    assert codes[:3] == [200, 200, 200] and codes[3] == 429, codes
+    labs = [f"rate-{SUFFIX['value']}-{i}" for i in range(4)]
+    codes = [mini.post("/write", params={"lab": lab}, headers=bearer(plaintext)).status_code for lab in labs]
+    assert codes == [200, 200, 200, 429]
+    # The refused request's work was rolled back with its count.
+    assert [_lab_exists(lab) for lab in labs] == [True, True, True, False]
     r = mini.post("/write", headers=bearer(plaintext))
     assert r.status_code == 429
-    assert 1 <= int(r.headers["Retry-After"]) <= 60
-    assert "rate limit" in r.json()["detail"]
+    assert int(r.headers["Retry-After"]) == 50
+    assert "rate limit" in r.json()["detail"] and "API key" in r.json()["detail"]
     # The budget is per key.
     assert mini.post("/write", headers=bearer(other)).status_code == 200
+
+
+def test_rate_limit_counts_failed_writes_and_refuses_a_spent_budget_before_the_work(mini, monkeypatch):
+    monkeypatch.setenv("WRITE_RATE_PER_MINUTE", "3")
+    security.get_settings.cache_clear()
+    _hold_rate_clock(monkeypatch)
+    _, key_id, plaintext = make_lab_key("lab-a")
+    # Requests that fail never commit; they are counted when their session is torn down.
+    assert [mini.post("/write-bad", headers=bearer(plaintext)).status_code for _ in range(3)] == [422] * 3
+    WRITES_RUN.clear()
+    assert mini.post("/write", params={"lab": f"late-{SUFFIX['value']}"}, headers=bearer(plaintext)).status_code == 429
+    assert WRITES_RUN == [f"late-{SUFFIX['value']}"]  # refused at its commit, after the work
+    assert not _lab_exists(f"late-{SUFFIX['value']}")
+    with session_scope() as s:
+        count = s.scalar(select(RateCounter.count).where(RateCounter.principal == f"key:{key_id}",
+                                                         RateCounter.bucket == "write"))
+    assert count == 3  # the refused request's count went with its rolled-back transaction
+    # Now the process knows the budget is spent: the next request does no work and adds no count.
+    r = mini.post("/write", params={"lab": f"later-{SUFFIX['value']}"}, headers=bearer(plaintext))
+    assert r.status_code == 429 and int(r.headers["Retry-After"]) == 50
+    assert WRITES_RUN == [f"late-{SUFFIX['value']}"]
 
 
 def test_job_rate_limit_is_separate_from_writes(mini, monkeypatch):
     monkeypatch.setenv("JOB_RATE_PER_MINUTE", "1")
     security.get_settings.cache_clear()
+    _hold_rate_clock(monkeypatch)
     _, _, plaintext = make_lab_key("lab-a")
-    first = [mini.post("/jobs", headers=bearer(plaintext)).status_code for _ in range(2)]
-    assert first[-1] == 429 or first == [200, 200]  # the second pair below settles a window edge
-    if first == [200, 200]:
-        first = [mini.post("/jobs", headers=bearer(plaintext)).status_code for _ in range(2)]
-    assert first[-1] == 429
+    assert [mini.post("/jobs", headers=bearer(plaintext)).status_code for _ in range(2)] == [200, 429]
     assert mini.post("/write", headers=bearer(plaintext)).status_code == 200
 
 
@@ -350,7 +391,7 @@ def test_key_creation_validates_input_naming_the_field(client):
 
 COUNTER_SCRIPT = """
 import sys, time
-from app.core.db import session_scope
+from app.core.db import SessionDep, session_scope
 from app.core.security import hit_rate_counter
 actor, n, start_at, window_start = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4])
 while time.time() < start_at:

@@ -8,6 +8,8 @@ import os
 import pytest
 from sqlalchemy import select
 
+from app.jobs import service as jobs_service
+
 STANDARD_POINTS = [{"position_mm": 125.0 + 50.0 * i, "ei_nm2": 20.0 + 8.0 * i} for i in range(18)]
 
 
@@ -137,6 +139,8 @@ def test_broker_down_submission_and_upload_succeed_then_reaper_publishes(api_cli
         analysis = api_client.get("/api/v1/jobs", params={"kind": "analysis"}, headers=lab_key.headers).json()
         assert analysis["total"] == 1
         ids = [job.json()["id"], analysis["items"][0]["id"]]
+        # The API publishes from a background thread; let its (failed) attempts finish first.
+        assert jobs_service.wait_until_published()
         assert [_published_at(i) for i in ids] == [None, None]
         assert reaper.reap_once()["published"] == []  # broker still down: nothing claimed as sent
     finally:
@@ -148,6 +152,38 @@ def test_broker_down_submission_and_upload_succeed_then_reaper_publishes(api_cli
     assert all(_published_at(i) is not None for i in ids)
     queue_dir = celery_module.filesystem_folders(get_settings())["data"]
     assert len([f for f in os.listdir(queue_dir) if f.endswith(".msg")]) >= 2
+
+
+def _queued_messages() -> int:
+    from app.core.settings import get_settings
+    from worker import celery_app as celery_module
+
+    queue_dir = celery_module.filesystem_folders(get_settings())["data"]
+    return len([f for f in os.listdir(queue_dir) if f.endswith(".msg")]) if os.path.isdir(queue_dir) else 0
+
+
+def test_background_publisher_sends_committed_jobs_and_drains_when_stopped(app_env, lab_key):
+    """The API's publisher thread (started by its lifespan) sends every committed job, marks it,
+    publishes what is queued when stopped, and after that the committing thread publishes again."""
+    from app.core.db import session_scope
+    from worker import celery_app as celery_module
+
+    celery_module.reload_celery_app()  # its queue folder is this test's DATA_DIR
+
+    def submit_probe() -> int:
+        with session_scope() as s:
+            return jobs_service.submit(s, lab_key.lab_id, "probe", {"chunks": 1}).id
+
+    before = _queued_messages()
+    jobs_service.start_background_publishing()
+    try:
+        ids = [submit_probe() for _ in range(5)]
+    finally:
+        jobs_service.stop_background_publishing()
+    assert all(_published_at(i) is not None for i in ids)
+    assert _queued_messages() - before >= 5
+    inline = submit_probe()  # no publisher: published before session_scope returns
+    assert _published_at(inline) is not None
 
 
 def test_cli_lists_watches_and_cancels(api_client, lab_key, app_env, capsys):

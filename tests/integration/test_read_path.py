@@ -12,6 +12,7 @@ from sqlalchemy.engine import Engine, make_url
 from sqlalchemy.exc import DBAPIError
 
 from app.core import db
+from app.jobs import service as jobs_service
 
 CSV = b"position_mm,ei_nm2\n125,29.0\n400,40.0\n800,60.0\n1100,90.0\n"
 
@@ -42,6 +43,7 @@ def test_read_connections_refuse_writes(app_env):
 
 def test_get_shaft_is_one_statement_and_matches_the_list_view(api_client, lab_key):
     shaft = _upload(api_client, lab_key.headers)
+    assert jobs_service.wait_until_published()  # its analysis job's bookkeeping is not the GET's
     statements: list[str] = []
     listener = lambda *args: statements.append(args[2])  # noqa: E731  (conn, cursor, statement, ...)
     # Every engine: the SQLite read engine, or the asyncio PostgreSQL one of the client's loop.
