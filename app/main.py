@@ -21,7 +21,7 @@ from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 from sqlalchemy.exc import DataError
 
-from app.core.db import ReadPathUnavailable, dispose_async_read_engine
+from app.core.db import ReadPathUnavailable, dispose_read_connections
 from app.core.limits import RequestLimits
 from app.core.settings import get_settings
 from app.jobs import service as jobs_service
@@ -100,7 +100,7 @@ async def _lifespan(_app: FastAPI) -> AsyncIterator[None]:
         yield
     finally:
         await run_in_threadpool(jobs_service.stop_background_publishing)
-        await dispose_async_read_engine()
+        await dispose_read_connections()
 
 
 def create_app() -> FastAPI:

@@ -9,23 +9,26 @@ concurrent reader + writer processes).
 from __future__ import annotations
 
 import asyncio
+import functools
 import logging
 import sqlite3
 import threading
 import weakref
+from collections import namedtuple
 from collections.abc import AsyncIterator, Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from datetime import UTC, datetime
-from typing import Annotated, TypeVar
+from typing import Annotated, Any
 
+import psycopg
 from fastapi import Depends
 from fastapi.concurrency import run_in_threadpool
 from sqlalchemy import DateTime, MetaData, create_engine, event
-from sqlalchemy.engine import Connection, Engine
-from sqlalchemy.exc import DBAPIError, OperationalError
-from sqlalchemy.ext.asyncio import AsyncEngine, create_async_engine
+from sqlalchemy.dialects.postgresql import psycopg as postgresql_psycopg
+from sqlalchemy.engine import Engine, make_url
 from sqlalchemy.orm import DeclarativeBase, Session, sessionmaker
+from sqlalchemy.sql.base import Executable
 
 from app.core.settings import get_settings
 
@@ -161,16 +164,16 @@ def _queue_sqlite_writers(engine: Engine) -> None:
         release(dbapi_conn)
 
 
-T = TypeVar("T")
 _read_engine: Engine | None = None
 
 # PostgreSQL cancels a read of the fast path that runs longer than this: those reads are single
 # indexed lookups, and one that hangs (a lock taken by a migration) must fail, not pile up.
 READ_STATEMENT_TIMEOUT_MS = 2000
+_POSTGRESQL_DIALECT = postgresql_psycopg.dialect()
 
 
 def make_read_engine(url: str) -> Engine:
-    """The SQLite engine of :func:`run_read`: autocommit, read-only, and a small pool, since a loop
+    """The SQLite engine of :func:`read_rows`: autocommit, read-only, and a small pool, since a loop
     runs one read at a time."""
     engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30},
                            isolation_level="AUTOCOMMIT", pool_size=2, max_overflow=2)
@@ -186,7 +189,7 @@ def make_read_engine(url: str) -> Engine:
 
 
 def read_engine() -> Engine:
-    """The SQLite read engine of :func:`run_read` (PostgreSQL reads use one asyncio engine per loop)."""
+    """The SQLite read engine of :func:`read_rows` (PostgreSQL reads use psycopg connections per loop)."""
     global _read_engine
     if _read_engine is None:
         # One connection of the main engine first: it creates the data directory and puts the file
@@ -199,16 +202,17 @@ def read_engine() -> Engine:
 
 @dataclass
 class _AsyncReadPath:
-    engine: AsyncEngine
-    # Readers queue here, first come first served, rather than in the pool, whose waiters a newly
-    # arriving read can overtake: with 32 clients that starved a few reads for half a second.
+    conninfo: str
+    # Readers queue here, first come first served: a pool's waiters can be overtaken by a newly
+    # arriving read, and with 32 clients that starved a few reads for half a second.
     slots: asyncio.Semaphore
+    idle: list[psycopg.AsyncConnection] = field(default_factory=list)
 
 
-# An asyncio connection belongs to the event loop that opened it: one engine per loop. A server
+# An asyncio connection belongs to the event loop that opened it: one path per loop. A server
 # process has one loop; a test client without a lifespan makes a loop per request. Keyed by id()
-# and dropped once its loop has closed: the engine's connections refer to their loop, so a weak
-# key would never be freed.
+# and dropped once its loop has closed: the connections refer to their loop, so a weak key would
+# never be freed.
 _async_read_paths: dict[int, tuple[weakref.ref, _AsyncReadPath]] = {}
 # Reads of one process at the server at once. Two cores: more only adds server processes that
 # compete for them (GET one shaft, 32 clients, 1 API process: 2 -> 1,345/s, 4 -> 1,450-1,557/s,
@@ -232,58 +236,97 @@ def _async_read_path() -> _AsyncReadPath:
     for key, (ref, _path) in list(_async_read_paths.items()):
         if ref() is None or ref().is_closed():
             del _async_read_paths[key]
-    options = f"-c statement_timeout={READ_STATEMENT_TIMEOUT_MS} -c default_transaction_read_only=on"
-    engine = create_async_engine(get_settings().resolved_database_url, isolation_level="AUTOCOMMIT",
-                                 pool_size=ASYNC_READ_CONNECTIONS, max_overflow=0, pool_timeout=READ_DEADLINE_S,
-                                 connect_args={"options": options, "connect_timeout": READ_CONNECT_TIMEOUT_S})
-    path = _AsyncReadPath(engine, asyncio.Semaphore(ASYNC_READ_CONNECTIONS))
+    url = make_url(get_settings().resolved_database_url).set(drivername="postgresql")
+    path = _AsyncReadPath(url.render_as_string(hide_password=False), asyncio.Semaphore(ASYNC_READ_CONNECTIONS))
     _async_read_paths[id(loop)] = (weakref.ref(loop), path)
     return path
 
 
-async def dispose_async_read_engine() -> None:
+async def dispose_read_connections() -> None:
     """Close the running loop's read connections (the app's shutdown)."""
     entry = _async_read_paths.pop(id(asyncio.get_running_loop()), None)
     if entry is not None:
-        await entry[1].engine.dispose()
+        for conn in entry[1].idle:
+            await conn.close()
+        entry[1].idle.clear()
 
 
-async def run_read(fn: Callable[[Connection], T]) -> T:
-    """Run ``fn(connection)``, a few indexed SELECTs, without a thread-pool hand-off.
+@functools.lru_cache(maxsize=64)
+def _postgresql_sql(statement: Executable) -> tuple[str, dict[str, Any]]:
+    """``statement`` compiled once for psycopg: the SQL text and its literal parameters."""
+    compiled = statement.compile(dialect=_POSTGRESQL_DIALECT)
+    return str(compiled), dict(compiled.params)
+
+
+@functools.lru_cache(maxsize=64)
+def _row_type(names: tuple[str, ...]) -> type:
+    return namedtuple("ReadRow", names, rename=True)
+
+
+async def _postgresql_read(path: _AsyncReadPath, statement: Executable, params: dict[str, Any]) -> list[Any]:
+    sql, defaults = _postgresql_sql(statement)
+    conn = path.idle.pop() if path.idle else await psycopg.AsyncConnection.connect(
+        path.conninfo, autocommit=True, connect_timeout=READ_CONNECT_TIMEOUT_S,
+        options=f"-c statement_timeout={READ_STATEMENT_TIMEOUT_MS} -c default_transaction_read_only=on")
+    try:
+        cursor = await conn.execute(sql, {**defaults, **params}, prepare=True)
+        rows = await cursor.fetchall() if cursor.description is not None else []
+    except BaseException:
+        # Its state is unknown (a cancelled or failed query): never reuse it.
+        await conn.close()
+        raise
+    path.idle.append(conn)
+    if not rows:
+        return []
+    row_type = _row_type(tuple(column.name for column in cursor.description))
+    return [row_type._make(row) for row in rows]
+
+
+async def read_rows(statement: Executable, params: dict[str, Any] | None = None) -> list[Any]:
+    """The rows of one indexed SELECT, read without a thread-pool hand-off.
 
     For the hottest GETs and for authentication, called from ``async`` code. On this stack a
     thread-pool hand-off costs more than the read (GET one shaft on 2 cores, 32 clients: 1,776
     requests/s with the read on the loop against 698 through one hand-off; docs/notes/issue-3.md).
+    Each row has the selected columns as attributes and ``_asdict()``.
 
-    - SQLite: ``fn`` runs on the loop itself. A reader in WAL mode never waits for a writer, and
-      the read is a few B-tree lookups in a local file.
-    - PostgreSQL: ``fn`` runs on an asyncio connection (``AsyncConnection.run_sync``), so the loop
-      serves other requests while the server works. Queueing, connecting and the query together
-      get ``READ_DEADLINE_S``; a read that misses it, or that the server fails (statement timeout,
-      connection refused), raises :class:`ReadPathUnavailable`, which the API answers with 503.
+    - SQLite: the statement runs on the loop itself. A reader in WAL mode never waits for a
+      writer, and the read is a few B-tree lookups in a local file.
+    - PostgreSQL: psycopg's asyncio connections, at most ``ASYNC_READ_CONNECTIONS`` per loop
+      behind a FIFO semaphore, with the statement compiled once and prepared on the server. Not
+      through SQLAlchemy's asyncio layer, which took a quarter of the CPU of a GET. Bound values
+      get no type processing, so ``params`` are plain ints and strings. Queueing, connecting and
+      the query together get ``READ_DEADLINE_S``; a read that misses it, or that the server fails
+      (statement timeout, connection refused), raises :class:`ReadPathUnavailable`, which the API
+      answers with 503.
 
     The connections are read-only on both databases, and in autocommit: a single SELECT is its
     own snapshot, with no BEGIN or ROLLBACK round trip. A connection the server dropped (restart,
     termination) fails once and the read is retried on a fresh one.
     """
-    sqlite = get_settings().is_sqlite
+    params = params or {}
+    if get_settings().is_sqlite:
+        with read_engine().connect() as conn:
+            return list(conn.execute(statement, params))
     for attempt in (1, 2):
         try:
-            if sqlite:
-                with read_engine().connect() as conn:
-                    return fn(conn)
             path = _async_read_path()
             async with asyncio.timeout(READ_DEADLINE_S):
-                async with path.slots, path.engine.connect() as aconn:
-                    return await aconn.run_sync(fn)
+                async with path.slots:
+                    return await _postgresql_read(path, statement, params)
         except TimeoutError:
             raise ReadPathUnavailable(f"the database did not answer within {READ_DEADLINE_S:g} s") from None
-        except DBAPIError as exc:
-            if attempt == 2 or not exc.connection_invalidated:
-                if not sqlite and isinstance(exc, OperationalError):
-                    raise ReadPathUnavailable(f"the database failed the read: {exc.orig}") from exc
-                raise
+        except psycopg.OperationalError as exc:
+            # A dropped connection raises this too; only a fresh one tells a dead server apart.
+            if attempt == 2 or not _dropped(exc):
+                raise ReadPathUnavailable(f"the database failed the read: {exc}") from exc
     raise AssertionError("unreachable")
+
+
+def _dropped(exc: psycopg.OperationalError) -> bool:
+    # The server ended the session (restart, pg_terminate_backend): SQLSTATE class 57P01-57P03,
+    # or no SQLSTATE at all because the socket closed.
+    return exc.sqlstate is None or exc.sqlstate.startswith("57P")
 
 
 def get_engine() -> Engine:

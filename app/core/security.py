@@ -37,10 +37,9 @@ from fastapi.concurrency import run_in_threadpool
 from sqlalchemy import bindparam, delete, event, select, update
 from sqlalchemy.dialects.postgresql import insert as pg_insert
 from sqlalchemy.dialects.sqlite import insert as sqlite_insert
-from sqlalchemy.engine import Connection
 from sqlalchemy.orm import Session
 
-from app.core.db import SESSION_TEARDOWN, SessionDep, run_read, utcnow
+from app.core.db import SESSION_TEARDOWN, SessionDep, read_rows, utcnow
 from app.core.settings import get_settings
 from app.labs.models import ROLES, SCOPES, ApiKey, RateCounter, User, WebSession
 
@@ -226,7 +225,7 @@ async def principal_from_api_key(token: str) -> Principal:
     """Resolve a Bearer token to a principal, or raise 401.
 
     A cache hit costs one SHA-256; a miss is one indexed SELECT on the event loop
-    (:func:`app.core.db.run_read`), plus a thread-pool UPDATE of ``last_used_at`` when that stamp
+    (:func:`app.core.db.read_rows`), plus a thread-pool UPDATE of ``last_used_at`` when that stamp
     is older than ``LAST_USED_RESOLUTION``.
     """
     prefix = parse_api_key(token)
@@ -239,14 +238,10 @@ async def principal_from_api_key(token: str) -> Principal:
     if cached is not None and cached[0] > _clock():
         return cached[1]
 
-    def lookup(conn: Connection) -> Any:
-        match = None
-        for row in conn.execute(_KEY_BY_PREFIX, {"prefix": prefix}):
-            if hmac.compare_digest(row.key_hash, digest):
-                match = row
-        return match
-
-    match = await run_read(lookup)
+    match = None
+    for row in await read_rows(_KEY_BY_PREFIX, {"prefix": prefix}):
+        if hmac.compare_digest(row.key_hash, digest):
+            match = row
     if match is None:
         raise _unauthorized("invalid API key")
     if match.revoked_at is not None:
@@ -273,9 +268,10 @@ def _aware(value: datetime) -> datetime:
 async def principal_from_session_cookie(request: Request, token: str) -> Principal:
     """Resolve the session cookie to a principal (checking CSRF on unsafe methods), or raise.
 
-    One SELECT of the session row joined to its user, on the event loop (:func:`run_read`).
+    One SELECT of the session row joined to its user, on the event loop (:func:`read_rows`).
     """
-    row = await run_read(lambda conn: conn.execute(_SESSION_AND_USER, {"token_hash": sha256_hex(token)}).first())
+    rows = await read_rows(_SESSION_AND_USER, {"token_hash": sha256_hex(token)})
+    row = rows[0] if rows else None
     if row is None or row.revoked_at is not None or _aware(row.expires_at) <= utcnow():
         raise _unauthorized("session expired or logged out: log in again")
     if not row.is_active:

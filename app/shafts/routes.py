@@ -17,7 +17,7 @@ from pydantic import ValidationError
 from sqlalchemy.orm import Session
 
 from app.audit import service as audit
-from app.core.db import SessionDep, run_read
+from app.core.db import SessionDep
 from app.core.security import Principal, ReadPrincipal, WritePrincipal
 from app.core.settings import get_settings
 from app.shafts import service
@@ -257,7 +257,7 @@ def bulk_import(body: BulkImport, request: Request, session: SessionDep, princip
 async def get_shaft(shaft_id: ShaftId, principal: ReadPrincipal) -> Response:
     # The hottest read (lab scripts poll it): one SELECT on the event loop, no thread-pool
     # hand-off, and the model serialised once rather than validated again by FastAPI.
-    out = await run_read(lambda conn: service.get_shaft_out(conn, principal.lab_id, shaft_id))
+    out = await service.read_shaft_out(principal.lab_id, shaft_id)
     return Response(out.model_dump_json(), media_type="application/json")
 
 

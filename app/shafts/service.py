@@ -20,9 +20,9 @@ from typing import Any
 from sqlalchemy import bindparam, delete, func, or_, select
 from sqlalchemy.dialects.postgresql import insert as pg_insert
 from sqlalchemy.dialects.sqlite import insert as sqlite_insert
-from sqlalchemy.engine import Connection
 from sqlalchemy.orm import Session
 
+from app.core.db import read_rows
 from app.physics.profile import EIProfile, ProfileError, profile_from_points
 from app.physics.units import MM_PER_IN, g_to_kg
 from app.shafts.csv import ParsedCsv, locate_profile_error, write_ei_csv
@@ -176,13 +176,15 @@ def _outs_from_rows(session: Session, rows: Sequence[Any]) -> list[ShaftOut]:
     return [ShaftOut(**row, tags=tags[row["id"]]) for row in rows]
 
 
-def get_shaft_out(conn: Connection | Session, lab_id: int, shaft_id: int) -> ShaftOut:
-    """:func:`get_shaft` and :func:`shaft_out` in one statement: the hot read path."""
-    rows = conn.execute(_ONE_SHAFT_OUT, {"shaft_id": shaft_id, "lab_id": lab_id}).mappings().all()
+async def read_shaft_out(lab_id: int, shaft_id: int) -> ShaftOut:
+    """:func:`get_shaft` and :func:`shaft_out` in one statement on the event loop
+    (:func:`app.core.db.read_rows`): the hot read path."""
+    rows = await read_rows(_ONE_SHAFT_OUT, {"shaft_id": shaft_id, "lab_id": lab_id})
     if not rows:
         raise NotFoundError("shaft", shaft_id)
-    fields = {k: v for k, v in rows[0].items() if k != "tag"}
-    return ShaftOut(**fields, tags=[row["tag"] for row in rows if row["tag"] is not None])
+    fields = rows[0]._asdict()
+    del fields["tag"]
+    return ShaftOut(**fields, tags=[row.tag for row in rows if row.tag is not None])
 
 
 def get_shaft(session: Session, lab_id: int, shaft_id: int) -> Shaft:

@@ -1,4 +1,4 @@
-"""The read path that hot GETs run on the event loop (app.core.db.run_read): read-only, one
+"""The read path that hot GETs run on the event loop (app.core.db.read_rows): read-only, one
 statement per GET of a shaft, and a dropped connection retried once (issue 3)."""
 
 from __future__ import annotations
@@ -6,6 +6,7 @@ from __future__ import annotations
 import asyncio
 from concurrent.futures import ThreadPoolExecutor
 
+import psycopg
 import pytest
 from sqlalchemy import create_engine, event, text
 from sqlalchemy.engine import Engine, make_url
@@ -35,23 +36,32 @@ on_postgresql = pytest.mark.parametrize("database_url", ["postgresql"], indirect
 
 
 def test_read_connections_refuse_writes(app_env):
-    with pytest.raises(DBAPIError):
-        _run(db.run_read(lambda conn: conn.execute(text("CREATE TABLE read_path_probe (x INTEGER)"))))
-    with pytest.raises(DBAPIError):
-        _run(db.run_read(lambda conn: conn.execute(text("DELETE FROM labs"))))
+    # SQLAlchemy's error on SQLite, psycopg's own on PostgreSQL (that path does not go through SQLAlchemy).
+    with pytest.raises((DBAPIError, psycopg.Error), match="(?i)read.only|readonly"):
+        _run(db.read_rows(text("CREATE TABLE read_path_probe (x INTEGER)")))
+    with pytest.raises((DBAPIError, psycopg.Error), match="(?i)read.only|readonly"):
+        _run(db.read_rows(text("DELETE FROM labs")))
 
 
-def test_get_shaft_is_one_statement_and_matches_the_list_view(api_client, lab_key):
+def test_get_shaft_is_one_statement_and_matches_the_list_view(api_client, lab_key, monkeypatch):
     shaft = _upload(api_client, lab_key.headers)
     assert jobs_service.wait_until_published()  # its analysis job's bookkeeping is not the GET's
     statements: list[str] = []
+    # SQLite reads go through SQLAlchemy's read engine, PostgreSQL reads straight to psycopg.
     listener = lambda *args: statements.append(args[2])  # noqa: E731  (conn, cursor, statement, ...)
-    # Every engine: the SQLite read engine, or the asyncio PostgreSQL one of the client's loop.
+    real_execute = psycopg.AsyncCursor.execute
+
+    async def counted_execute(cursor, query, *args, **kwargs):
+        statements.append(query)
+        return await real_execute(cursor, query, *args, **kwargs)
+
+    monkeypatch.setattr(psycopg.AsyncCursor, "execute", counted_execute)
     event.listen(Engine, "before_cursor_execute", listener)
     try:
         r = api_client.get(f"/api/v1/shafts/{shaft['id']}", headers=lab_key.headers)
     finally:
         event.remove(Engine, "before_cursor_execute", listener)
+        monkeypatch.undo()
     assert r.status_code == 200, r.text
     assert len(statements) == 1, statements
     one = r.json()
@@ -113,13 +123,12 @@ def test_a_read_the_database_cannot_answer_is_a_503_not_a_hang(api_client, lab_k
 @pytest.mark.pg
 @on_postgresql
 def test_a_closed_loops_read_engine_is_dropped(api_client):
-    """Each test client loop gets its own asyncio engine; once the loop has closed, the next
-    loop's first read drops it, so loops do not pile up engines and server connections."""
-    from sqlalchemy import text as sql
-
+    """Each test client loop gets its own read connections; once the loop has closed, the next
+    loop's first read drops them, so loops do not pile up server connections."""
     async def many_reads() -> None:
-        await asyncio.gather(*(db.run_read(lambda conn: conn.execute(sql("SELECT pg_sleep(0.01)")).all())
-                               for _ in range(8)))
+        rows = await asyncio.gather(*(db.read_rows(text("SELECT pg_sleep(0.01) AS slept, :n AS n"), {"n": n})
+                                      for n in range(8)))
+        assert [r[0].n for r in rows] == list(range(8))
 
     for _ in range(3):
         _run(many_reads())
