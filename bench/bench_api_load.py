@@ -10,6 +10,11 @@ then drives it with concurrent keep-alive connections (a minimal asyncio HTTP/1.
 - ``POST /api/v1/shafts/upload`` of an 18-point CSV with metadata (a new shaft each, which also
   queues its analysis job), with each of ``--upload-clients``.
 
+Then one open-loop run: uploads arriving at ``--upload-rate`` per second in all (Poisson) over
+``--clients`` connections, latency counted from each upload's scheduled arrival. A closed loop
+with no pause between requests measures capacity: its latency is clients / throughput (Little's
+law), whatever the server does. The open loop measures latency at a stated load.
+
 It prints one table: p50 / p95 / p99 latency (ms) and throughput (requests/s), beside the
 targets (GET p95 < 25 ms, upload p95 < 60 ms).  The clients run on the same machine as the
 server, so they compete for its cores; absolute figures also depend on what else runs on the
@@ -18,7 +23,7 @@ machine (note the load average printed with the table).
 Usage::
 
     .venv/bin/python bench/bench_api_load.py [--clients 32] [--gets 60] [--uploads 10]
-        [--upload-clients 1,4,32] [--workers 1] [--db sqlite,postgresql]
+        [--upload-clients 1,4,32] [--upload-rate 50] [--workers 1] [--db sqlite,postgresql]
 """
 
 from __future__ import annotations
@@ -216,6 +221,46 @@ async def closed_loop(port: int, key: str, clients: int, per_client: int, make_r
     return latencies, wall
 
 
+async def open_loop(port: int, key: str, clients: int, rate_per_s: float, count: int, make_request,
+                    seed: int = 7) -> tuple[list, float]:
+    """``count`` requests arriving at ``rate_per_s`` in all (Poisson), spread over ``clients``
+    keep-alive connections; returns latencies (s) and wall time (s).
+
+    A latency runs from a request's scheduled arrival, not from when its connection was free, so
+    a request that had to wait behind the previous one on its connection counts that wait
+    (no coordinated omission).
+    """
+    rng = random.Random(seed)
+    arrivals, t = [], 0.0
+    for _ in range(count):
+        t += rng.expovariate(rate_per_s)
+        arrivals.append(t)
+    latencies: list[float] = []
+    errors: list[str] = []
+    conns = [RawClient(port, key) for _ in range(clients)]
+    await asyncio.gather(*(c.connect() for c in conns))
+    t0 = time.perf_counter()
+
+    async def one_client(c: int) -> None:
+        for n in range(c, count, clients):
+            due = t0 + arrivals[n]
+            if (wait := due - time.perf_counter()) > 0:
+                await asyncio.sleep(wait)
+            status, body = await make_request(conns[c], n)
+            latencies.append(time.perf_counter() - due)
+            if status >= 300:
+                errors.append(f"{status} {body[:120]!r}")
+
+    try:
+        await asyncio.gather(*(one_client(c) for c in range(clients)))
+        wall = time.perf_counter() - t0
+    finally:
+        await asyncio.gather(*(c.close() for c in conns))
+    if errors:
+        raise RuntimeError(f"{len(errors)} failed requests, e.g. {errors[0]}")
+    return latencies, wall
+
+
 async def run_backend(kind: str, args: argparse.Namespace, stack: str = "c") -> dict:
     with tempfile.TemporaryDirectory(prefix=f"shaftlab-bench-{kind}-") as tmp:
         workdir = Path(tmp)
@@ -254,6 +299,11 @@ async def run_backend(kind: str, args: argparse.Namespace, stack: str = "c") -> 
                 per_client = max(1, args.uploads * args.clients // clients)
                 lat, wall = await closed_loop(port, key, clients, per_client, upload)
                 runs.append(("upload", clients, lat, wall, TARGET_UPLOAD_P95_MS))
+            if args.upload_rate > 0:
+                count = args.uploads * args.clients
+                lat, wall = await open_loop(port, key, args.clients, args.upload_rate, count,
+                                            lambda c, i: upload(c, 20_000 + i))
+                runs.append((f"upload@{args.upload_rate:g}/s", args.clients, lat, wall, TARGET_UPLOAD_P95_MS))
             return {"db": kind if stack == "c" else f"{kind}/{stack}", "runs": runs}
         finally:
             if proc is not None:
@@ -273,6 +323,8 @@ def main() -> int:
     parser.add_argument("--compare-stacks", action="store_true",
                         help="SQLite only, twice: uvicorn on uvloop + httptools, and on asyncio + h11; prints the ratio")
     parser.add_argument("--workers", type=int, default=1, help="uvicorn worker processes")
+    parser.add_argument("--upload-rate", type=float, default=50.0,
+                        help="uploads/s of the open-loop upload run over --clients connections (0: skip it)")
     args = parser.parse_args()
     load_before = os.getloadavg()[0]
     try:  # the C event loop, so the load generator takes less of the cores it shares with the server
@@ -285,14 +337,14 @@ def main() -> int:
     else:
         rows = [run(run_backend(kind, args)) for kind in args.db.split(",")]
     ms = 1e3
-    print(f"\nclosed loop, uvicorn ({args.workers} worker process(es)) on loopback, clients in this process; {os.cpu_count()} cores; "
+    print(f"\nclosed loop (open loop for upload@N/s), uvicorn ({args.workers} worker process(es)) on loopback, clients in this process; {os.cpu_count()} cores; "
           f"1-min load average before {load_before:.2f}, after {os.getloadavg()[0]:.2f}")
-    print(f"{'db':<14} {'request':<8} {'clients':>7} {'n':>5} {'p50 ms':>8} {'p95 ms':>8} {'p99 ms':>8} "
+    print(f"{'db':<14} {'request':<14} {'clients':>7} {'n':>5} {'p50 ms':>8} {'p95 ms':>8} {'p99 ms':>8} "
           f"{'req/s':>7} {'target p95':>11} {'p95/target':>11}")
     for row in rows:
         for name, clients, lat, wall, target in row["runs"]:
             p95 = percentile(lat, 95) * ms
-            print(f"{row['db']:<14} {name:<8} {clients:>7} {len(lat):>5} {statistics.median(lat) * ms:>8.1f} "
+            print(f"{row['db']:<14} {name:<14} {clients:>7} {len(lat):>5} {statistics.median(lat) * ms:>8.1f} "
                   f"{p95:>8.1f} {percentile(lat, 99) * ms:>8.1f} {len(lat) / wall:>7.0f} {target:>8.0f} ms "
                   f"{p95 / target:>11.2f}")
     if args.compare_stacks:

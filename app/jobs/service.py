@@ -81,9 +81,10 @@ def submit(session: Session, lab_id: int, kind_name: str, params: dict[str, Any]
               created_by_user_id=user_id, created_by_api_key_id=api_key_id, created_at=utcnow())
     session.add(job)
     session.flush()
+    # The chunks go in with the transaction's next flush (at the latest its commit), beside the
+    # caller's remaining rows: one flush fewer per upload.
     session.add_all(JobChunk(job_id=job.id, chunk_index=i, spec=spec, state="pending", attempts=0)
                     for i, spec in enumerate(specs))
-    session.flush()
     session.info.setdefault(_PUBLISH_KEY, []).append(job.id)
     return job
 
