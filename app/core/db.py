@@ -14,7 +14,6 @@ import logging
 import sqlite3
 import threading
 import weakref
-from collections import namedtuple
 from collections.abc import AsyncIterator, Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -24,6 +23,7 @@ from typing import Annotated, Any
 import psycopg
 from fastapi import Depends
 from fastapi.concurrency import run_in_threadpool
+from psycopg.rows import namedtuple_row
 from sqlalchemy import DateTime, MetaData, create_engine, event
 from sqlalchemy.dialects.postgresql import psycopg as postgresql_psycopg
 from sqlalchemy.engine import Engine, make_url
@@ -170,6 +170,7 @@ _read_engine: Engine | None = None
 # indexed lookups, and one that hangs (a lock taken by a migration) must fail, not pile up.
 READ_STATEMENT_TIMEOUT_MS = 2000
 _POSTGRESQL_DIALECT = postgresql_psycopg.dialect()
+TUPLES_OK = psycopg.pq.ExecStatus.TUPLES_OK
 
 
 def make_read_engine(url: str) -> Engine:
@@ -258,28 +259,21 @@ def _postgresql_sql(statement: Executable) -> tuple[str, dict[str, Any]]:
     return str(compiled), dict(compiled.params)
 
 
-@functools.lru_cache(maxsize=64)
-def _row_type(names: tuple[str, ...]) -> type:
-    return namedtuple("ReadRow", names, rename=True)
-
-
 async def _postgresql_read(path: _AsyncReadPath, statement: Executable, params: dict[str, Any]) -> list[Any]:
     sql, defaults = _postgresql_sql(statement)
     conn = path.idle.pop() if path.idle else await psycopg.AsyncConnection.connect(
-        path.conninfo, autocommit=True, connect_timeout=READ_CONNECT_TIMEOUT_S,
+        path.conninfo, autocommit=True, connect_timeout=READ_CONNECT_TIMEOUT_S, row_factory=namedtuple_row,
         options=f"-c statement_timeout={READ_STATEMENT_TIMEOUT_MS} -c default_transaction_read_only=on")
     try:
         cursor = await conn.execute(sql, {**defaults, **params}, prepare=True)
-        rows = await cursor.fetchall() if cursor.description is not None else []
+        result = cursor.pgresult
+        rows = await cursor.fetchall() if result is not None and result.status == TUPLES_OK else []
     except BaseException:
         # Its state is unknown (a cancelled or failed query): never reuse it.
         await conn.close()
         raise
     path.idle.append(conn)
-    if not rows:
-        return []
-    row_type = _row_type(tuple(column.name for column in cursor.description))
-    return [row_type._make(row) for row in rows]
+    return rows
 
 
 async def read_rows(statement: Executable, params: dict[str, Any] | None = None) -> list[Any]:
