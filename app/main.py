@@ -27,10 +27,11 @@ from app.core.settings import get_settings
 from app.jobs import service as jobs_service
 from app.shafts.errors import ConflictError, InputError, NotFoundError
 
+# The shaft library first: routes are matched in order, and GET one shaft is the hottest request.
 ROUTER_MODULES: tuple[str, ...] = (
+    "app.shafts.routes",
     "app.labs.routes",
     "app.audit.routes",
-    "app.shafts.routes",
     "app.analyses.routes",
     "app.jobs.routes",
     "app.optimisation.routes",

@@ -22,7 +22,7 @@ machine (note the load average printed with the table).
 
 Usage::
 
-    .venv/bin/python bench/bench_api_load.py [--clients 32] [--gets 60] [--uploads 10]
+    .venv/bin/python bench/bench_api_load.py [--clients 32] [--gets 200] [--uploads 10]
         [--upload-clients 1,4,32] [--upload-rate 50] [--workers 1] [--db sqlite,postgresql]
 """
 
@@ -315,7 +315,7 @@ async def run_backend(kind: str, args: argparse.Namespace, stack: str = "c") -> 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--clients", type=int, default=32)
-    parser.add_argument("--gets", type=int, default=60, help="GET requests per client")
+    parser.add_argument("--gets", type=int, default=200, help="GET requests per client")
     parser.add_argument("--uploads", type=int, default=10, help="uploads per client")
     parser.add_argument("--upload-clients", default="1,4,32",
                         type=lambda v: [int(x) for x in v.split(",")], help="concurrencies of the upload runs")
