@@ -18,8 +18,10 @@ from collections.abc import AsyncIterator, Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
-from typing import Annotated, Any
+from typing import Annotated, Any, TypeVar
 
+import anyio
+import anyio.to_thread
 import psycopg
 from fastapi import Depends
 from fastapi.concurrency import run_in_threadpool
@@ -33,6 +35,7 @@ from sqlalchemy.sql.base import Executable
 from app.core.settings import get_settings
 
 log = logging.getLogger("shaftlab.db")
+T = TypeVar("T")
 
 # Stable constraint names, so Alembic migrations are identical on SQLite and PostgreSQL.
 NAMING_CONVENTION = {
@@ -321,6 +324,24 @@ def _dropped(exc: psycopg.OperationalError) -> bool:
     # The server ended the session (restart, pg_terminate_backend): SQLSTATE class 57P01-57P03,
     # or no SQLSTATE at all because the socket closed.
     return exc.sqlstate is None or exc.sqlstate.startswith("57P")
+
+
+_write_slots: dict[int, anyio.CapacityLimiter] = {}
+
+
+async def run_write(fn: Callable[..., T], *args: Any) -> T:
+    """Run ``fn(*args)``, a request's synchronous write work, on a worker thread, at most
+    ``settings.write_concurrency`` at a time in this process, first come first served.
+
+    A write holds the GIL for most of its few milliseconds; 32 of them at once on anyio's
+    40 threads took turns unfairly (PostgreSQL uploads, 32 clients: p50 221 ms, p95 651 ms).
+    Queued in order instead, each waits for the ones before it and no longer.
+    """
+    limit = get_settings().write_concurrency
+    limiter = _write_slots.get(limit)
+    if limiter is None:
+        limiter = _write_slots[limit] = anyio.CapacityLimiter(limit)
+    return await anyio.to_thread.run_sync(functools.partial(fn, *args), limiter=limiter)
 
 
 def get_engine() -> Engine:

@@ -30,6 +30,8 @@ class Settings(BaseSettings):
     )
     host: str = "127.0.0.1"
     port: int = 8000
+    write_concurrency: int = Field(default=4, ge=1, le=64, description=(
+        "Write requests (uploads) of one API process that run at once; the rest queue in order"))
     web_workers: int = Field(default=1, ge=1, le=64, description=(
         "uvicorn worker processes started by `shaftlab serve`; one per core on a machine that does "
         "little else"))

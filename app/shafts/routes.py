@@ -11,13 +11,12 @@ from collections.abc import Callable
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, File, Form, Header, Path, Query, Request, Response, UploadFile
-from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse
 from pydantic import ValidationError
 from sqlalchemy.orm import Session
 
 from app.audit import service as audit
-from app.core.db import SessionDep
+from app.core.db import SessionDep, run_write
 from app.core.security import Principal, ReadPrincipal, WritePrincipal
 from app.core.settings import get_settings
 from app.shafts import service
@@ -172,8 +171,13 @@ def export_library(session: SessionDep, principal: ReadPrincipal,
 
 
 @router.post("", status_code=201, response_model=ShaftOut, summary="Create a shaft from JSON")
-def create_shaft(body: ShaftCreate, request: Request, session: SessionDep, principal: WritePrincipal,
-                 idempotency_key: IdempotencyKeyHeader = None) -> JSONResponse:
+async def create_shaft(body: ShaftCreate, request: Request, session: SessionDep, principal: WritePrincipal,
+                       idempotency_key: IdempotencyKeyHeader = None) -> JSONResponse:
+    return await run_write(_create_shaft, body, request, session, principal, idempotency_key)
+
+
+def _create_shaft(body: ShaftCreate, request: Request, session: Session, principal: Principal,
+                  idempotency_key: str | None) -> JSONResponse:
     def run() -> tuple[int, Any]:
         shaft = service.create_shaft(session, principal.lab_id, body, body.measurement)
         audit.record(session, principal, "shaft.create", "shaft", shaft.id,
@@ -186,7 +190,7 @@ def create_shaft(body: ShaftCreate, request: Request, session: SessionDep, princ
 
 @router.post("/upload", status_code=201, response_model=ShaftOut,
              summary="Create a shaft from a CSV file of EI points and metadata form fields")
-def upload_shaft(
+async def upload_shaft(
     request: Request,
     session: SessionDep,
     principal: WritePrincipal,
@@ -212,6 +216,17 @@ def upload_shaft(
     )] = None,
     idempotency_key: IdempotencyKeyHeader = None,
 ) -> JSONResponse:
+    return await run_write(_upload_shaft, request, session, principal, file, name, length_in, mass_g, manufacturer,
+                           model, flex, balance_point_in, tip_diameter_in, butt_diameter_in, torque_deg, notes,
+                           tags, external_id, measured_at, source, measured_frequencies, idempotency_key)
+
+
+def _upload_shaft(request: Request, session: Session, principal: Principal, file: UploadFile, name: str,
+                  length_in: str, mass_g: str, manufacturer: str, model: str, flex: str,
+                  balance_point_in: str | None, tip_diameter_in: str | None, butt_diameter_in: str | None,
+                  torque_deg: str | None, notes: str, tags: list[str], external_id: str | None,
+                  measured_at: str | None, source: str | None, measured_frequencies: str | None,
+                  idempotency_key: str | None) -> JSONResponse:
     fields = {"name": name, "length_in": length_in, "mass_g": mass_g, "manufacturer": manufacturer,
               "model": model, "flex": flex, "balance_point_in": balance_point_in or None,
               "tip_diameter_in": tip_diameter_in or None, "butt_diameter_in": butt_diameter_in or None,
@@ -329,7 +344,8 @@ _MEASUREMENT_BODY = {
 async def add_measurement(shaft_id: ShaftId, request: Request, session: SessionDep, principal: WritePrincipal,
                           idempotency_key: IdempotencyKeyHeader = None) -> JSONResponse:
     content_type = request.headers.get("content-type", "").split(";")[0].strip().lower()
-    parsed: ParsedCsv | None = None
+    # The body is read here, on the loop; parsing and validating it (up to MAX_CSV_ROWS points)
+    # is CPU work and runs in the write thread below.
     if content_type == "multipart/form-data":
         form = await request.form()
         try:
@@ -337,25 +353,30 @@ async def add_measurement(shaft_id: ShaftId, request: Request, session: SessionD
             if upload is None or isinstance(upload, str):
                 raise InputError(FILE_LOC, "a multipart measurement needs a 'file' part with the CSV")
             data = await upload.read()
-            parsed = parse_ei_csv(data, max_rows=get_settings().max_csv_rows)
-            measurement = _measurement_from_csv(parsed, _text(form, "external_id"), _text(form, "measured_at"),
-                                                _text(form, "source"), upload.filename,
-                                                _text(form, "measured_frequencies"))
+            fields = [_text(form, name) for name in ("external_id", "measured_at", "source")]
+            filename, frequencies = upload.filename, _text(form, "measured_frequencies")
         finally:
             await form.close()
+
+        def read_measurement() -> tuple[MeasurementIn, ParsedCsv | None]:
+            parsed = parse_ei_csv(data, max_rows=get_settings().max_csv_rows)
+            return _measurement_from_csv(parsed, *fields, filename, frequencies), parsed
     elif content_type == "application/json":
         try:
             raw = await request.json()
         except ValueError as exc:  # JSONDecodeError, or bytes that are not UTF-8
             raise InputError(("body",), f"invalid JSON: {exc}") from None
-        try:
-            measurement = MeasurementIn.model_validate(raw)
-        except ValidationError as err:
-            raise _form_error(err) from None
+
+        def read_measurement() -> tuple[MeasurementIn, ParsedCsv | None]:
+            try:
+                return MeasurementIn.model_validate(raw), None
+            except ValidationError as err:
+                raise _form_error(err) from None
     else:
         raise InputError(("header", "Content-Type"), "send application/json or multipart/form-data with a 'file'")
 
     def work() -> JSONResponse:
+        measurement, parsed = read_measurement()
         shaft = service.get_shaft(session, principal.lab_id, shaft_id)
 
         def run() -> tuple[int, Any]:
@@ -368,7 +389,7 @@ async def add_measurement(shaft_id: ShaftId, request: Request, session: SessionD
         fingerprint = service.request_fingerprint("POST", request.url.path, measurement.model_dump(mode="json"))
         return _idempotent(session, principal, idempotency_key, fingerprint, run)
 
-    return await run_in_threadpool(work)
+    return await run_write(work)
 
 
 def _text(form: Any, name: str) -> str | None:
