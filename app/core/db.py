@@ -14,6 +14,7 @@ import logging
 import sqlite3
 import threading
 import weakref
+from collections import namedtuple
 from collections.abc import AsyncIterator, Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -28,6 +29,7 @@ from fastapi.concurrency import run_in_threadpool
 from psycopg.rows import namedtuple_row
 from sqlalchemy import DateTime, MetaData, create_engine, event
 from sqlalchemy.dialects.postgresql import psycopg as postgresql_psycopg
+from sqlalchemy.dialects.sqlite import pysqlite as sqlite_pysqlite
 from sqlalchemy.engine import Engine, make_url
 from sqlalchemy.orm import DeclarativeBase, Session, sessionmaker
 from sqlalchemy.sql.base import Executable
@@ -173,6 +175,7 @@ _read_engine: Engine | None = None
 # indexed lookups, and one that hangs (a lock taken by a migration) must fail, not pile up.
 READ_STATEMENT_TIMEOUT_MS = 2000
 _POSTGRESQL_DIALECT = postgresql_psycopg.dialect()
+_SQLITE_DIALECT = sqlite_pysqlite.dialect(paramstyle="named")
 TUPLES_OK = psycopg.pq.ExecStatus.TUPLES_OK
 
 
@@ -279,6 +282,44 @@ async def _postgresql_read(path: _AsyncReadPath, statement: Executable, params: 
     return rows
 
 
+@functools.lru_cache(maxsize=64)
+def _sqlite_sql(statement: Executable) -> tuple[str, dict[str, Any], tuple | None]:
+    """``statement`` compiled once for sqlite3 (named parameters): the SQL text, its literal
+    parameters, and per selected column the converter SQLAlchemy would apply (SQLite hands back
+    timestamps and JSON as text), or None when the statement selects no typed columns."""
+    compiled = statement.compile(dialect=_SQLITE_DIALECT)
+    columns = getattr(statement, "selected_columns", None)
+    processors = None if columns is None else tuple(
+        column.type.dialect_impl(_SQLITE_DIALECT).result_processor(_SQLITE_DIALECT, None) for column in columns)
+    return str(compiled), dict(compiled.params), processors
+
+
+def _sqlite_read(statement: Executable, params: dict[str, Any]) -> list[Any]:
+    # The DBAPI connection itself: SQLAlchemy's Connection and Result cost more than this read.
+    sql, defaults, processors = _sqlite_sql(statement)
+    conn = read_engine().raw_connection()
+    try:
+        cursor = conn.cursor()
+        cursor.execute(sql, {**defaults, **params})
+        rows = cursor.fetchall()
+        description = cursor.description
+        cursor.close()
+    finally:
+        conn.close()
+    if not rows:
+        return []
+    row_type = _sqlite_row_type(tuple(column[0] for column in description))
+    if processors is None:
+        return [row_type._make(row) for row in rows]
+    return [row_type._make([value if convert is None or value is None else convert(value)
+                            for convert, value in zip(processors, row, strict=True)]) for row in rows]
+
+
+@functools.lru_cache(maxsize=64)
+def _sqlite_row_type(names: tuple[str, ...]) -> type:
+    return namedtuple("ReadRow", names, rename=True)
+
+
 async def read_rows(statement: Executable, params: dict[str, Any] | None = None) -> list[Any]:
     """The rows of one indexed SELECT, read without a thread-pool hand-off.
 
@@ -287,8 +328,10 @@ async def read_rows(statement: Executable, params: dict[str, Any] | None = None)
     requests/s with the read on the loop against 698 through one hand-off; docs/notes/issue-3.md).
     Each row has the selected columns as attributes and ``_asdict()``.
 
-    - SQLite: the statement runs on the loop itself. A reader in WAL mode never waits for a
-      writer, and the read is a few B-tree lookups in a local file.
+    - SQLite: the statement runs on the loop itself, on a pooled sqlite3 connection of the read
+      engine, compiled once, with SQLAlchemy's converters applied to the selected columns
+      (timestamps come back as text). A reader in WAL mode never waits for a writer, and the read
+      is a few B-tree lookups in a local file.
     - PostgreSQL: psycopg's asyncio connections, at most ``ASYNC_READ_CONNECTIONS`` per loop
       behind a FIFO semaphore, with the statement compiled once and prepared on the server. Not
       through SQLAlchemy's asyncio layer, which took a quarter of the CPU of a GET. Bound values
@@ -297,14 +340,15 @@ async def read_rows(statement: Executable, params: dict[str, Any] | None = None)
       (statement timeout, connection refused), raises :class:`ReadPathUnavailable`, which the API
       answers with 503.
 
-    The connections are read-only on both databases, and in autocommit: a single SELECT is its
+    Errors other than the PostgreSQL ones above are the drivers' own (``sqlite3.Error``,
+    ``psycopg.Error``): neither path goes through SQLAlchemy's execution, which cost more than the
+    read itself. The connections are read-only on both databases, and in autocommit: a single SELECT is its
     own snapshot, with no BEGIN or ROLLBACK round trip. A connection the server dropped (restart,
     termination) fails once and the read is retried on a fresh one.
     """
     params = params or {}
     if get_settings().is_sqlite:
-        with read_engine().connect() as conn:
-            return list(conn.execute(statement, params))
+        return _sqlite_read(statement, params)
     for attempt in (1, 2):
         try:
             path = _async_read_path()

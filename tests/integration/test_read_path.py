@@ -4,15 +4,16 @@ statement per GET of a shaft, and a dropped connection retried once (issue 3).""
 from __future__ import annotations
 
 import asyncio
+import sqlite3
 from concurrent.futures import ThreadPoolExecutor
 
 import psycopg
 import pytest
 from sqlalchemy import create_engine, event, text
-from sqlalchemy.engine import Engine, make_url
-from sqlalchemy.exc import DBAPIError
+from sqlalchemy.engine import make_url
 
 from app.core import db
+from app.core.settings import get_settings
 from app.jobs import service as jobs_service
 
 CSV = b"position_mm,ei_nm2\n125,29.0\n400,40.0\n800,60.0\n1100,90.0\n"
@@ -36,10 +37,10 @@ on_postgresql = pytest.mark.parametrize("database_url", ["postgresql"], indirect
 
 
 def test_read_connections_refuse_writes(app_env):
-    # SQLAlchemy's error on SQLite, psycopg's own on PostgreSQL (that path does not go through SQLAlchemy).
-    with pytest.raises((DBAPIError, psycopg.Error), match="(?i)read.only|readonly"):
+    # The drivers' own errors: this path does not go through SQLAlchemy's execution.
+    with pytest.raises((sqlite3.Error, psycopg.Error), match="(?i)read.only|readonly"):
         _run(db.read_rows(text("CREATE TABLE read_path_probe (x INTEGER)")))
-    with pytest.raises((DBAPIError, psycopg.Error), match="(?i)read.only|readonly"):
+    with pytest.raises((sqlite3.Error, psycopg.Error), match="(?i)read.only|readonly"):
         _run(db.read_rows(text("DELETE FROM labs")))
 
 
@@ -47,8 +48,8 @@ def test_get_shaft_is_one_statement_and_matches_the_list_view(api_client, lab_ke
     shaft = _upload(api_client, lab_key.headers)
     assert jobs_service.wait_until_published()  # its analysis job's bookkeeping is not the GET's
     statements: list[str] = []
-    # SQLite reads go through SQLAlchemy's read engine, PostgreSQL reads straight to psycopg.
-    listener = lambda *args: statements.append(args[2])  # noqa: E731  (conn, cursor, statement, ...)
+    # Both read paths use their driver directly: sqlite3's trace callback on fresh read
+    # connections, and psycopg's cursor.
     real_execute = psycopg.AsyncCursor.execute
 
     async def counted_execute(cursor, query, *args, **kwargs):
@@ -56,11 +57,16 @@ def test_get_shaft_is_one_statement_and_matches_the_list_view(api_client, lab_ke
         return await real_execute(cursor, query, *args, **kwargs)
 
     monkeypatch.setattr(psycopg.AsyncCursor, "execute", counted_execute)
-    event.listen(Engine, "before_cursor_execute", listener)
+    sqlite = get_settings().is_sqlite
+    if sqlite:
+        db.read_engine().dispose()
+        trace = lambda dbapi_conn, _record: dbapi_conn.set_trace_callback(statements.append)  # noqa: E731
+        event.listen(db.read_engine(), "connect", trace)
     try:
         r = api_client.get(f"/api/v1/shafts/{shaft['id']}", headers=lab_key.headers)
     finally:
-        event.remove(Engine, "before_cursor_execute", listener)
+        if sqlite:
+            event.remove(db.read_engine(), "connect", trace)
         monkeypatch.undo()
     assert r.status_code == 200, r.text
     assert len(statements) == 1, statements
