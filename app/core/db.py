@@ -334,13 +334,13 @@ async def read_rows(statement: Executable, params: dict[str, Any] | None = None)
       is a few B-tree lookups in a local file.
     - PostgreSQL: psycopg's asyncio connections, at most ``ASYNC_READ_CONNECTIONS`` per loop
       behind a FIFO semaphore, with the statement compiled once and prepared on the server. Not
-      through SQLAlchemy's asyncio layer, which took a quarter of the CPU of a GET. Bound values
-      get no type processing, so ``params`` are plain ints and strings. Queueing, connecting and
+      through SQLAlchemy's asyncio layer, which took a quarter of the CPU of a GET. Queueing, connecting and
       the query together get ``READ_DEADLINE_S``; a read that misses it, or that the server fails
       (statement timeout, connection refused), raises :class:`ReadPathUnavailable`, which the API
       answers with 503.
 
-    Errors other than the PostgreSQL ones above are the drivers' own (``sqlite3.Error``,
+    Bound values get no type processing on either database, so ``params`` are plain ints and
+    strings. Errors other than the PostgreSQL ones above are the drivers' own (``sqlite3.Error``,
     ``psycopg.Error``): neither path goes through SQLAlchemy's execution, which cost more than the
     read itself. The connections are read-only on both databases, and in autocommit: a single SELECT is its
     own snapshot, with no BEGIN or ROLLBACK round trip. A connection the server dropped (restart,
