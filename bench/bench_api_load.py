@@ -195,29 +195,39 @@ class RawClient:
         return status, b"".join(c[:-2] for c in chunks)
 
 
+async def _drive(port: int, key: str, clients: int, one_client) -> float:
+    """Run ``one_client(index, connection, t0)`` on ``clients`` keep-alive connections at once;
+    returns the wall time (s) from ``t0``, when all were connected."""
+    conns = [RawClient(port, key) for _ in range(clients)]
+    await asyncio.gather(*(c.connect() for c in conns))
+    try:
+        t0 = time.perf_counter()
+        await asyncio.gather(*(one_client(c, conns[c], t0) for c in range(clients)))
+        return time.perf_counter() - t0
+    finally:
+        await asyncio.gather(*(c.close() for c in conns))
+
+
+def _check(errors: list[str]) -> None:
+    if errors:
+        raise RuntimeError(f"{len(errors)} failed requests, e.g. {errors[0]}")
+
+
 async def closed_loop(port: int, key: str, clients: int, per_client: int, make_request) -> tuple[list, float]:
     """Each client sends ``per_client`` requests back to back; returns latencies (s) and wall time (s)."""
     latencies: list[float] = []
     errors: list[str] = []
-    conns = [RawClient(port, key) for _ in range(clients)]
-    await asyncio.gather(*(c.connect() for c in conns))
 
-    async def one_client(c: int) -> None:
+    async def one_client(c: int, conn: RawClient, _t0: float) -> None:
         for n in range(per_client):
-            t0 = time.perf_counter()
-            status, body = await make_request(conns[c], c * per_client + n)
-            latencies.append(time.perf_counter() - t0)
+            sent = time.perf_counter()
+            status, body = await make_request(conn, c * per_client + n)
+            latencies.append(time.perf_counter() - sent)
             if status >= 300:
                 errors.append(f"{status} {body[:120]!r}")
 
-    try:
-        t0 = time.perf_counter()
-        await asyncio.gather(*(one_client(c) for c in range(clients)))
-        wall = time.perf_counter() - t0
-    finally:
-        await asyncio.gather(*(c.close() for c in conns))
-    if errors:
-        raise RuntimeError(f"{len(errors)} failed requests, e.g. {errors[0]}")
+    wall = await _drive(port, key, clients, one_client)
+    _check(errors)
     return latencies, wall
 
 
@@ -237,27 +247,19 @@ async def open_loop(port: int, key: str, clients: int, rate_per_s: float, count:
         arrivals.append(t)
     latencies: list[float] = []
     errors: list[str] = []
-    conns = [RawClient(port, key) for _ in range(clients)]
-    await asyncio.gather(*(c.connect() for c in conns))
-    t0 = time.perf_counter()
 
-    async def one_client(c: int) -> None:
+    async def one_client(c: int, conn: RawClient, t0: float) -> None:
         for n in range(c, count, clients):
             due = t0 + arrivals[n]
             if (wait := due - time.perf_counter()) > 0:
                 await asyncio.sleep(wait)
-            status, body = await make_request(conns[c], n)
+            status, body = await make_request(conn, n)
             latencies.append(time.perf_counter() - due)
             if status >= 300:
                 errors.append(f"{status} {body[:120]!r}")
 
-    try:
-        await asyncio.gather(*(one_client(c) for c in range(clients)))
-        wall = time.perf_counter() - t0
-    finally:
-        await asyncio.gather(*(c.close() for c in conns))
-    if errors:
-        raise RuntimeError(f"{len(errors)} failed requests, e.g. {errors[0]}")
+    wall = await _drive(port, key, clients, one_client)
+    _check(errors)
     return latencies, wall
 
 

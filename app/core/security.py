@@ -384,10 +384,9 @@ class _PendingHit:
     bucket: str
     limit: int
     by_api_key: bool
-    counted: bool = False
 
 
-_PENDING_HIT = "shaftlab_rate_hit"
+_PENDING_HITS = "shaftlab_rate_hits"
 # Per engine (a process can hold several databases in tests): (actor, bucket) -> wall-clock end of
 # the window in which that budget ran out. Counts only grow within a window, so once a count over
 # the limit has been seen, further requests of the window are refused before they do any work.
@@ -405,7 +404,6 @@ def _rate_limited(hit: _PendingHit, retry_after_s: int) -> HTTPException:
 
 def _settle(session: Session, hit: _PendingHit) -> int | None:
     """Count ``hit`` in the session's open transaction; returns Retry-After when it is over budget."""
-    hit.counted = True
     now_s = _wall_clock()
     count, retry_after_s = _count_hit(session, hit.actor, hit.bucket, RATE_WINDOW_S, now_s)
     if count <= hit.limit:
@@ -431,25 +429,30 @@ def defer_rate_limit(session: Session, principal: Principal, bucket: str, limit:
         now_s = _wall_clock()
         if now_s < spent_until:
             raise _rate_limited(hit, max(1, int(spent_until - now_s + 0.999)))
-    session.info[_PENDING_HIT] = hit
-    session.info.setdefault(SESSION_TEARDOWN, []).append(_settle_uncommitted)
+    hits = session.info.setdefault(_PENDING_HITS, [])
+    if not hits:
+        session.info.setdefault(SESSION_TEARDOWN, []).append(_settle_uncommitted)
+    hits.append(hit)
 
 
 @event.listens_for(Session, "before_commit")
 def _settle_at_commit(session: Session) -> None:
-    hit = session.info.get(_PENDING_HIT)
-    if hit is None or hit.counted or session.in_nested_transaction():
+    if session.in_nested_transaction() or not session.info.get(_PENDING_HITS):
         return
-    session.info[SESSION_TEARDOWN].remove(_settle_uncommitted)
-    retry_after_s = _settle(session, hit)
-    if retry_after_s is not None:
-        raise _rate_limited(hit, retry_after_s)
+    hits = session.info.pop(_PENDING_HITS)
+    teardown = session.info.get(SESSION_TEARDOWN, [])
+    if _settle_uncommitted in teardown:
+        teardown.remove(_settle_uncommitted)
+    refused = [(hit, retry_after_s) for hit in hits if (retry_after_s := _settle(session, hit)) is not None]
+    if refused:
+        raise _rate_limited(*refused[0])
 
 
 def _settle_uncommitted(session: Session) -> None:
-    hit = session.info.pop(_PENDING_HIT, None)
-    if hit is not None and not hit.counted:
-        _settle(session, hit)
+    hits = session.info.pop(_PENDING_HITS, None)
+    if hits:
+        for hit in hits:
+            _settle(session, hit)
         session.commit()
 
 

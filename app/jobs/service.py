@@ -13,6 +13,7 @@ Publishing a task message happens after the transaction that created the job com
 ``after_commit`` and ``after_transaction_end`` hooks: the second runs once the connection is back in
 the pool), and a failure to publish (broker down) leaves the job ``queued`` with
 ``published_at`` NULL for the reaper to publish later: submission never depends on the broker.
+In an API process the hook only queues the ids for a :class:`BackgroundPublisher` thread.
 """
 
 from __future__ import annotations

@@ -14,7 +14,11 @@ STANDARD_POINTS = [{"position_mm": 125.0 + 50.0 * i, "ei_nm2": 20.0 + 8.0 * i} f
 
 
 def _submit(client, key, kind, **params):
-    return client.post("/api/v1/jobs", json={"kind": kind, "params": params}, headers=key.headers)
+    r = client.post("/api/v1/jobs", json={"kind": kind, "params": params}, headers=key.headers)
+    # The API's publisher thread stamps published_at after the response; its row lock would make
+    # the reaper's SELECT .. FOR UPDATE SKIP LOCKED pass the job over in the tests below.
+    assert jobs_service.wait_until_published()
+    return r
 
 
 def _loc(response) -> list:
