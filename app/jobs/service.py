@@ -154,7 +154,7 @@ def publish(job_ids: list[int]) -> list[int]:
 
 class BackgroundPublisher:
     """One thread that publishes the task messages of committed jobs, so a request that submitted
-    a job (every upload queues its analysis) answers without waiting for the broker.
+    a job (every upload queues its analysis) answers without talking to the broker.
 
     Job ids queue in memory and go out in batches, with one ``published_at`` UPDATE per batch
     instead of a transaction per job. An id lost with the process (killed before its turn) is
