@@ -13,6 +13,12 @@ from fastapi import APIRouter, Path, Query, Request
 from pydantic import BaseModel, Field
 
 from app.analyses import service
+from app.analyses.service import (
+    CANTILEVER_RANGE_MM,
+    CLAMP_STIFFNESS_RANGE_NM_PER_RAD,
+    MAX_CANTILEVERS,
+    TIP_MASS_RANGE_G,
+)
 from app.core.db import SessionDep
 from app.core.security import ReadPrincipal
 from app.physics.labtests import LabSuiteConfig
@@ -23,12 +29,6 @@ from app.shafts.schemas import UtcDatetime
 router = APIRouter(prefix="/api/v1/shafts", tags=["analyses"])
 ShaftId = Annotated[int, Path(ge=1, le=2**31 - 1, description="Shaft id")]
 
-# Same bounds as the jobs' SuiteOverrides (app/jobs/kinds.py), so a what-if the page computes here
-# is one a sweep or re-analysis job accepts too.
-CLAMP_STIFFNESS_RANGE_NM_PER_RAD = (1.0, 1e9)
-TIP_MASS_RANGE_G = (0.0, 1000.0)
-CANTILEVER_RANGE_MM = (100.0, 1500.0)
-MAX_CANTILEVERS = 8
 QUERY_PARAMETERS = frozenset({"clamp_stiffness_nm_per_rad", "tip_mass_g", "cantilever_mm"})
 
 ClampStiffness = Annotated[float | None, Query(

@@ -40,6 +40,13 @@ def config_hash(config: LabSuiteConfig) -> str:
 
 DEFAULT_CONFIG_HASH = config_hash(LabSuiteConfig())
 
+# What-if bounds of the lab suite that the analysis GET and the analysis/sweep jobs both accept,
+# so a configuration a fitter tries on the shaft page is one a job accepts too.
+CLAMP_STIFFNESS_RANGE_NM_PER_RAD = (1.0, 1e9)
+TIP_MASS_RANGE_G = (0.0, 1000.0)
+CANTILEVER_RANGE_MM = (100.0, 1500.0)
+MAX_CANTILEVERS = 8
+
 
 def is_default_config(config: LabSuiteConfig | None) -> bool:
     """True for the thesis defaults (None included), the configuration the analysis GET stores."""

@@ -32,6 +32,12 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 from sqlalchemy.orm.util import identity_key
 
+from app.analyses.service import (
+    CANTILEVER_RANGE_MM,
+    CLAMP_STIFFNESS_RANGE_NM_PER_RAD,
+    MAX_CANTILEVERS,
+    TIP_MASS_RANGE_G,
+)
 from app.core.settings import get_settings
 from app.physics.profile import ProfileError
 
@@ -175,16 +181,18 @@ def _analyse(session: Session, lab_id: int, measurement_id: int, config: dict[st
 class SuiteOverrides(_Params):
     """Lab-suite settings that differ from the thesis defaults (omitted: default)."""
 
-    cantilever_mm: list[float] | None = Field(default=None, min_length=1, max_length=8)
-    tip_mass_g: float | None = Field(default=None, ge=0.0, le=1000.0)
-    clamp_stiffness_nm_per_rad: float | None = Field(default=None, ge=1.0, le=1e9)
+    cantilever_mm: list[float] | None = Field(default=None, min_length=1, max_length=MAX_CANTILEVERS)
+    tip_mass_g: float | None = Field(default=None, ge=TIP_MASS_RANGE_G[0], le=TIP_MASS_RANGE_G[1])
+    clamp_stiffness_nm_per_rad: float | None = Field(default=None, ge=CLAMP_STIFFNESS_RANGE_NM_PER_RAD[0],
+                                                     le=CLAMP_STIFFNESS_RANGE_NM_PER_RAD[1])
 
     @field_validator("cantilever_mm")
     @classmethod
     def _cantilevers_in_bounds(cls, values):
+        low, high = CANTILEVER_RANGE_MM
         for v in values or ():
-            if not 100.0 <= v <= 1500.0:
-                raise ValueError(f"{v:g} is outside [100, 1500] mm")
+            if not low <= v <= high:
+                raise ValueError(f"{v:g} is outside [{low:g}, {high:g}] mm")
         return values
 
 
