@@ -58,6 +58,12 @@ def utcnow() -> datetime:
     return datetime.now(UTC)
 
 
+def as_utc(value: datetime) -> datetime:
+    """``value`` with its UTC offset: SQLite hands back naive datetimes for timezone-aware
+    columns, and every stored one was written in UTC. An aware value is returned as it is."""
+    return value if value.tzinfo is not None else value.replace(tzinfo=UTC)
+
+
 _engine: Engine | None = None
 _sessionmaker: sessionmaker[Session] | None = None
 

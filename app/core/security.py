@@ -29,7 +29,7 @@ import secrets
 import time
 import weakref
 from dataclasses import dataclass
-from datetime import UTC, datetime, timedelta
+from datetime import datetime, timedelta
 from typing import Annotated, Any
 
 from fastapi import Depends, HTTPException, Path, Request, status
@@ -39,7 +39,7 @@ from sqlalchemy.dialects.postgresql import insert as pg_insert
 from sqlalchemy.dialects.sqlite import insert as sqlite_insert
 from sqlalchemy.orm import Session
 
-from app.core.db import SESSION_TEARDOWN, SessionDep, read_rows, utcnow
+from app.core.db import SESSION_TEARDOWN, SessionDep, as_utc, read_rows, utcnow
 from app.core.settings import get_settings
 from app.labs.models import ROLES, SCOPES, ApiKey, RateCounter, User, WebSession
 
@@ -248,7 +248,7 @@ async def principal_from_api_key(token: str) -> Principal:
         _verified_keys.pop(digest, None)
         raise _unauthorized("API key revoked")
     now = utcnow()
-    if match.last_used_at is None or _aware(match.last_used_at) < now - LAST_USED_RESOLUTION:
+    if match.last_used_at is None or as_utc(match.last_used_at) < now - LAST_USED_RESOLUTION:
         await run_in_threadpool(_stamp_last_used, match.id, now)
     principal = Principal(lab_id=match.lab_id, user_id=match.created_by_user_id, api_key_id=match.id,
                           role=match.role, scopes=effective_scopes(match.role, match.scopes))
@@ -260,11 +260,6 @@ async def principal_from_api_key(token: str) -> Principal:
     return principal
 
 
-def _aware(value: datetime) -> datetime:
-    # SQLite hands back naive datetimes for timezone-aware columns; they were written in UTC.
-    return value if value.tzinfo is not None else value.replace(tzinfo=UTC)
-
-
 async def principal_from_session_cookie(request: Request, token: str) -> Principal:
     """Resolve the session cookie to a principal (checking CSRF on unsafe methods), or raise.
 
@@ -272,7 +267,7 @@ async def principal_from_session_cookie(request: Request, token: str) -> Princip
     """
     rows = await read_rows(_SESSION_AND_USER, {"token_hash": sha256_hex(token)})
     row = rows[0] if rows else None
-    if row is None or row.revoked_at is not None or _aware(row.expires_at) <= utcnow():
+    if row is None or row.revoked_at is not None or as_utc(row.expires_at) <= utcnow():
         raise _unauthorized("session expired or logged out: log in again")
     if not row.is_active:
         raise _unauthorized("user disabled")

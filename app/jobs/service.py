@@ -30,7 +30,7 @@ from pydantic import BaseModel
 from sqlalchemy import event, func, select, update
 from sqlalchemy.orm import Session
 
-from app.core.db import session_scope, utcnow
+from app.core.db import as_utc, session_scope, utcnow
 from app.core.settings import get_settings
 from app.jobs.kinds import ChunkContext, JobKind, JobParamsError, get_kind
 from app.jobs.models import FINAL_STATES, Job, JobChunk
@@ -45,15 +45,6 @@ _COMMITTED_KEY = "shaftlab_jobs_committed"
 
 class JobNotFound(LookupError):
     pass
-
-
-def _aware(value: datetime | None) -> datetime | None:
-    """SQLite hands back naive datetimes; every stored one is UTC."""
-    if value is not None and value.tzinfo is None:
-        from datetime import UTC
-
-        return value.replace(tzinfo=UTC)
-    return value
 
 
 # --- submission ------------------------------------------------------------------------------
@@ -511,8 +502,7 @@ def unpublished(now: datetime | None = None, *, include_stale_published: bool = 
 def job_to_dict(job: Job) -> dict[str, Any]:
     """The API's ``JobOut`` as plain JSON types."""
     def iso(v: datetime | None) -> str | None:
-        v = _aware(v)
-        return v.isoformat() if v is not None else None
+        return as_utc(v).isoformat() if v is not None else None
 
     return {"id": job.id, "kind": job.kind, "state": job.state, "params": job.params,
             "progress_done": job.progress_done, "progress_total": job.progress_total, "message": job.message,

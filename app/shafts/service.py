@@ -22,7 +22,7 @@ from sqlalchemy.dialects.postgresql import insert as pg_insert
 from sqlalchemy.dialects.sqlite import insert as sqlite_insert
 from sqlalchemy.orm import Session
 
-from app.core.db import read_rows
+from app.core.db import as_utc, read_rows
 from app.physics.profile import EIProfile, ProfileError, profile_from_points
 from app.physics.units import MM_PER_IN, g_to_kg
 from app.shafts.csv import ParsedCsv, locate_profile_error, write_ei_csv
@@ -538,11 +538,6 @@ def request_fingerprint(method: str, path: str, payload: Any) -> str:
 IDEMPOTENCY_KEY_TTL = timedelta(hours=24)
 
 
-def _as_utc(value: datetime) -> datetime:
-    # SQLite returns naive datetimes for timezone-aware columns; they are stored in UTC.
-    return value if value.tzinfo is not None else value.replace(tzinfo=UTC)
-
-
 def claim_idempotency_key(session: Session, lab_id: int, key: str,
                           fingerprint: str) -> IdempotencyKey | tuple[int, Any]:
     """Claim ``key`` for this request, or return the stored ``(status, body)`` of its first use.
@@ -563,7 +558,7 @@ def claim_idempotency_key(session: Session, lab_id: int, key: str,
     if not 1 <= len(key) <= 255:
         raise InputError(("header", "Idempotency-Key"), "must be 1 to 255 characters")
     stored = _stored_key(session, lab_id, key)
-    if stored is not None and _as_utc(stored.created_at) < datetime.now(UTC) - IDEMPOTENCY_KEY_TTL:
+    if stored is not None and as_utc(stored.created_at) < datetime.now(UTC) - IDEMPOTENCY_KEY_TTL:
         # Retries come within minutes; a day-old key is a new request, and the table stays bounded.
         session.execute(delete(IdempotencyKey).where(IdempotencyKey.id == stored.id))
         stored = None

@@ -11,7 +11,7 @@ from fastapi.testclient import TestClient
 from sqlalchemy import select
 
 from app.core import security
-from app.core.db import session_scope, utcnow
+from app.core.db import as_utc, session_scope, utcnow
 from app.labs import service
 from app.labs.models import User, WebSession
 
@@ -193,7 +193,7 @@ def test_session_expiry_follows_the_configured_ttl(client, monkeypatch):
     before = utcnow()
     login(client)
     with session_scope() as s:
-        expires_at = security._aware(web_sessions(s)[0].expires_at)
+        expires_at = as_utc(web_sessions(s)[0].expires_at)
     assert timedelta(hours=2) - timedelta(seconds=5) <= expires_at - before <= timedelta(hours=2, seconds=5)
 
 
