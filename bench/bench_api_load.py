@@ -213,6 +213,14 @@ def _check(errors: list[str]) -> None:
         raise RuntimeError(f"{len(errors)} failed requests, e.g. {errors[0]}")
 
 
+async def _timed(make_request, conn: RawClient, n: int, since: float, latencies: list, errors: list) -> None:
+    """Send request ``n``; its latency counts from ``since``, and a status >= 300 is an error."""
+    status, body = await make_request(conn, n)
+    latencies.append(time.perf_counter() - since)
+    if status >= 300:
+        errors.append(f"{status} {body[:120]!r}")
+
+
 async def closed_loop(port: int, key: str, clients: int, per_client: int, make_request) -> tuple[list, float]:
     """Each client sends ``per_client`` requests back to back; returns latencies (s) and wall time (s)."""
     latencies: list[float] = []
@@ -220,11 +228,7 @@ async def closed_loop(port: int, key: str, clients: int, per_client: int, make_r
 
     async def one_client(c: int, conn: RawClient, _t0: float) -> None:
         for n in range(per_client):
-            sent = time.perf_counter()
-            status, body = await make_request(conn, c * per_client + n)
-            latencies.append(time.perf_counter() - sent)
-            if status >= 300:
-                errors.append(f"{status} {body[:120]!r}")
+            await _timed(make_request, conn, c * per_client + n, time.perf_counter(), latencies, errors)
 
     wall = await _drive(port, key, clients, one_client)
     _check(errors)
@@ -253,10 +257,7 @@ async def open_loop(port: int, key: str, clients: int, rate_per_s: float, count:
             due = t0 + arrivals[n]
             if (wait := due - time.perf_counter()) > 0:
                 await asyncio.sleep(wait)
-            status, body = await make_request(conn, n)
-            latencies.append(time.perf_counter() - due)
-            if status >= 300:
-                errors.append(f"{status} {body[:120]!r}")
+            await _timed(make_request, conn, n, due, latencies, errors)
 
     wall = await _drive(port, key, clients, one_client)
     _check(errors)
