@@ -9,9 +9,10 @@ default).
 - flex: the same golfer with the reference shaft's EI scaled x0.7, x1.0, x1.3 (nothing re-tuned);
 - family: drives that fit the same delivery (release time held, the other knobs fitted), each with the
   three EI scales;
-- length: the same golfer with its reference shaft butt-trimmed by 0, 1 and 2 in (as a clubmaker cuts a
-  shaft to length; nothing re-tuned), the per-inch change of each quantity beside Kenny, Wallace & Otto
-  (2008), whose seven category-1 golfers hit drivers of 1.168-1.270 m;
+- length: the same golfer with its reference shaft built 2 in shorter (butt-cut) to 2 in longer (butt
+  continued), the drive re-aimed for each length and, beside it, swung as fitted; the per-inch change of
+  each quantity beside Kenny, Wallace & Otto (2008), whose seven category-1 golfers hit drivers of
+  1.168-1.270 m;
 - shapes: the robot's old drive shape (``RobotSwing()``: arm rate held to impact, 80 N m/rad hold, 7 N m
   wrist torque) against the golfers' (``golfer.GOLFER_DRIVE_SHAPE``), each fitted to the same deliveries,
   then swung with the three EI scales: which flex trends hold, peak lag, arm travel.
@@ -119,18 +120,30 @@ LENGTH_GOLFERS = (("pga-tour", "driver"), ("amateur-14hcp", "driver"), ("lpga-to
                   ("pga-tour", "3-wood"), ("pga-tour", "7-iron"))
 
 
-def length_slopes(name: str, club: str, trims_in=(2.0, 1.0, 0.0)) -> tuple[dict, dict]:
-    """Per-inch change of each of :data:`LENGTH_QUANTITIES` over butt trims of the golfer's reference
-    shaft (least-squares slope over the trims), and the values at each trim."""
+def length_slopes(name: str, club: str, offsets_in=(-2.0, -1.0, 0.0, 1.0, 2.0), *,
+                  re_aim: bool = True) -> tuple[dict, dict]:
+    """Per-inch change of each of :data:`LENGTH_QUANTITIES` over builds of the golfer's reference shaft
+    ``offsets_in`` longer (butt continued) or shorter (butt-cut), least-squares over the builds.
+
+    ``re_aim``: the golfer as stored, whose drive is re-aimed for each length
+    (:func:`G.length_adapted_drive`); a build it finds no re-aim for is left out of the slope (the
+    values say which).  False: the drive swung as fitted at every length (a golfer without its own shaft).
+    """
+    from dataclasses import replace
+
     g = golfer_preset(name, club)
+    if not re_aim:
+        g = replace(g, own_shaft=None)
     prof = reference_shaft(club)
     rows = {}
-    for t in trims_in:
-        d = swing_golfer(prof.trimmed(butt_mm=t * 25.4) if t else prof, g).to_dict(include_history=False,
-                                                                                    include_trajectory=False)
-        rows[t] = {q: d[part][q] for part, q in LENGTH_QUANTITIES}
-    x = -np.array(trims_in)  # inches longer than the longest trim
-    slopes = {q: float(np.polyfit(x, [rows[t][q] for t in trims_in], 1)[0]) for _, q in LENGTH_QUANTITIES}
+    for t in offsets_in:
+        d = swing_golfer(prof.built_to_length(prof.length_mm + t * 25.4), g).to_dict(include_history=False,
+                                                                                      include_trajectory=False)
+        ad = d["golfer"]["length_adaptation"]
+        rows[t] = {**{q: d[part][q] for part, q in LENGTH_QUANTITIES}, "re_aimed": ad is None or ad["re_aimed"]}
+    used = [t for t in offsets_in if rows[t]["re_aimed"] or not re_aim]
+    slopes = {q: float(np.polyfit(used, [rows[t][q] for t in used], 1)[0]) for _, q in LENGTH_QUANTITIES}
+    slopes["builds"] = used
     return slopes, rows
 
 
@@ -147,19 +160,23 @@ LENGTH_PUBLISHED_PER_IN = {"head_speed_mph": KENNY_2008_PER_IN["ball_speed_mph"]
 
 def length() -> None:
     cols = [q for _, q in LENGTH_QUANTITIES]
-    print("| golfer | " + " | ".join(f"{q} per in" for q in cols) + " |")
-    print("| --- | " + " | ".join("---" for _ in cols) + " |")
+    print("| golfer | drive | builds (in) | " + " | ".join(f"{q} per in" for q in cols) + " |")
+    print("| --- | --- | --- | " + " | ".join("---" for _ in cols) + " |")
     worst = dict.fromkeys(LENGTH_PUBLISHED_PER_IN, 0.0)
     for name, club in LENGTH_GOLFERS:
-        slopes, _ = length_slopes(name, club)
-        print(f"| {name} {club} | " + " | ".join(f"{slopes[q]:+.2f}" for q in cols) + " |")
-        for q, pub in LENGTH_PUBLISHED_PER_IN.items():
-            worst[q] = max(worst[q], abs(slopes[q] - (pub or 0.0)))
-    print("| Kenny et al. 2008 (drivers, 46-50 in) | " +
+        for re_aim in (True, False):
+            slopes, _ = length_slopes(name, club, re_aim=re_aim)
+            builds = "/".join(f"{t:+g}" for t in slopes["builds"])
+            print(f"| {name} {club} | {'re-aimed' if re_aim else 'as fitted'} | {builds} | "
+                  + " | ".join(f"{slopes[q]:+.2f}" for q in cols) + " |")
+            if re_aim:
+                for q, pub in LENGTH_PUBLISHED_PER_IN.items():
+                    worst[q] = max(worst[q], abs(slopes[q] - (pub or 0.0)))
+    print("| Kenny et al. 2008 (drivers, 46-50 in) | | | " +
           " | ".join(f"{KENNY_2008_PER_IN[q]:+.2f}" if q in KENNY_2008_PER_IN else "" for q in cols) + " |")
     print()
-    print("Resolution per inch of length difference (largest |ours - published| over the golfers; the model's "
-          "own largest response where nothing is published), for app/players/data/model_resolution.json:")
+    print("Resolution per inch of length difference (re-aimed drives: largest |ours - published| over the golfers; "
+          "the model's own largest response where nothing is published), for app/players/data/model_resolution.json:")
     print(json.dumps({q: round(v, 3) for q, v in worst.items()}))
 
 

@@ -408,6 +408,41 @@ class EIProfile:
             self.position_mm[keep] - tip_mm, self.ei_nm2[keep], new_length_mm, mass, bp, self.mapping
         )
 
+    def extended(self, butt_mm: float) -> EIProfile:
+        """The shaft lengthened by ``butt_mm`` (>= 0) at the butt, the butt section continued.
+
+        The added piece has the butt end's EI (the last measurement's region, or the end value
+        held in ``"linear"`` mapping) and the butt end's mass per length, so the mass grows by
+        ``rho(L) * butt_mm`` and the result carries a mass table.  This is the same shaft uncut
+        longer, as a longer raw shaft of the model would be; a clubmaker's plug extension is
+        lighter and stiffer than the butt it continues.  ``extended(d).trimmed(butt_mm=d)`` is the
+        shaft again (its mass distribution as a table).
+
+        Raises
+        ------
+        ProfileError
+            ``butt_mm`` negative or not finite.
+        """
+        butt_mm = float(butt_mm)
+        if butt_mm < 0 or not math.isfinite(butt_mm):
+            raise ProfileError("extension_mm", "an extension must be finite and >= 0")
+        if self.mass_per_length_kg_per_m is not None:
+            stations, rho = self.mass_position_mm, self.mass_per_length_kg_per_m
+            if stations[-1] < self.length_mm:  # the table is held beyond its last station
+                stations, rho = np.append(stations, self.length_mm), np.append(rho, rho[-1])
+        else:  # uniform or linear: exact as a two-station table
+            stations = np.array([0.0, self.length_mm])
+            rho = self.mass_per_length_at(np.array([0.0, self.length_m]))
+        new_length_mm = self.length_mm + butt_mm
+        stations, rho = np.append(stations, new_length_mm), np.append(rho, rho[-1])
+        mass = self.mass_kg + float(rho[-1]) * mm_to_m(butt_mm)
+        return EIProfile(self.position_mm, self.ei_nm2, new_length_mm, mass, None, self.mapping, stations, rho)
+
+    def built_to_length(self, length_mm: float) -> EIProfile:
+        """The shaft cut (:meth:`trimmed`) or extended (:meth:`extended`) at the butt to ``length_mm``."""
+        d = float(length_mm) - self.length_mm
+        return self.extended(d) if d > 0 else self.trimmed(butt_mm=-d) if d < 0 else self
+
     def to_dict(self) -> dict:
         """JSON-safe plain representation."""
         return {

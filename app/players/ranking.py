@@ -23,8 +23,8 @@ member of a group of two or more is ``tied: true`` -- the model cannot order the
 
 Length: a candidate swung at another length than the own shaft (``length_difference_in``) has every
 resolution widened by :func:`length_resolution`, the model's per-inch length error (our length
-response against Kenny, Wallace & Otto 2008), in quadrature; so does the tie test between two
-candidates of different lengths.
+response against Kenny, Wallace & Otto 2008; larger where the drive could not be re-aimed for the
+length), in quadrature; so does the tie test between two candidates of different lengths.
 """
 
 from __future__ import annotations
@@ -57,17 +57,28 @@ def resolution(quantity: str, value: float) -> float | None:
     return max(float(entry.get("absolute", 0.0)), float(entry.get("relative", 0.0)) * abs(value))
 
 
-def length_resolution(quantity: str, length_difference_in: float | None) -> float:
+def length_resolution(quantity: str, length_difference_in: float | None, re_aimed: bool = True) -> float:
     """The resolution a length difference (in) adds to ``quantity``: |difference| x the table's
-    per-inch figure (``length_per_in``); 0 without a length difference or a figure."""
-    per_in = resolution_table().get("length_per_in", {}).get("quantities", {}).get(quantity)
+    per-inch figure; 0 without a length difference or a figure.  ``re_aimed``: the drive was re-aimed
+    for the candidate's length (``length_per_in``); False: swung as fitted (``length_per_in_as_fitted``,
+    the timed drive's larger length errors)."""
+    table = "length_per_in" if re_aimed else "length_per_in_as_fitted"
+    per_in = resolution_table().get(table, {}).get("quantities", {}).get(quantity)
     if not length_difference_in or per_in is None:
         return 0.0
     return abs(float(length_difference_in)) * float(per_in)
 
 
-def _widened(quantity: str, base: float | None, length_difference_in: float | None) -> float | None:
-    return None if base is None else math.hypot(base, length_resolution(quantity, length_difference_in))
+def re_aimed(prediction: dict[str, Any]) -> bool:
+    """Whether the prediction's drive was re-aimed for its length, or needed none (False: swung as fitted
+    at another length; ``length_re_aimed`` of :func:`app.players.chain.predict`)."""
+    return prediction.get("length_re_aimed") is not False
+
+
+def _widened(quantity: str, base: float | None, length_difference_in: float | None,
+             prediction: dict[str, Any]) -> float | None:
+    return None if base is None else math.hypot(
+        base, length_resolution(quantity, length_difference_in, re_aimed(prediction)))
 
 
 def difference_resolution(quantity: str, prediction: dict[str, Any], reference: dict[str, Any],
@@ -88,10 +99,11 @@ def difference_resolution(quantity: str, prediction: dict[str, Any], reference: 
         r_v = resolution("head_speed_mph", reference["delivery"]["head_speed_mph"])
         r_loft = resolution("dynamic_loft_deg", reference["delivery"]["dynamic_loft_deg"])
         return _widened(quantity, math.hypot(per_v[quantity] * r_v, per_loft[quantity] * r_loft),
-                        length_difference_in)
+                        length_difference_in, prediction)
     part = next((p for p, q in COMPARED if q == quantity), None)
     value = reference.get(part, {}).get(quantity) if part else None
-    return None if value is None else _widened(quantity, resolution(quantity, value), length_difference_in)
+    return None if value is None else _widened(quantity, resolution(quantity, value), length_difference_in,
+                                               prediction)
 
 
 def differences(prediction: dict[str, Any], reference: dict[str, Any],
@@ -153,19 +165,20 @@ def score(pred: dict[str, Any], objective: str, optimum: dict[str, float] | None
 
 
 def tie_resolution(objective: str, pred: dict[str, Any], base: float, length_difference_in: float | None,
-                   optimum: dict[str, float] | None = None) -> float:
+                   optimum: dict[str, float] | None = None, both_re_aimed: bool = True) -> float:
     """The score resolution ``base`` of a comparison of two candidates whose swung lengths differ by
     ``length_difference_in``: widened in quadrature by the length term of the quantity scored (for
-    ``optimal``, of launch and spin in the score's resolution units)."""
+    ``optimal``, of launch and spin in the score's resolution units); the as-fitted length terms
+    unless ``both_re_aimed``."""
     if not length_difference_in:
         return base
     if objective == "carry":
-        return math.hypot(base, length_resolution("carry_yd", length_difference_in))
+        return math.hypot(base, length_resolution("carry_yd", length_difference_in, both_re_aimed))
     if objective == "spin":
-        return math.hypot(base, length_resolution("spin_rpm", length_difference_in))
+        return math.hypot(base, length_resolution("spin_rpm", length_difference_in, both_re_aimed))
     rl, rs = _optimal_units(pred, optimum)
-    return math.hypot(base, length_resolution("launch_deg", length_difference_in) / rl,
-                      length_resolution("spin_rpm", length_difference_in) / rs)
+    return math.hypot(base, length_resolution("launch_deg", length_difference_in, both_re_aimed) / rl,
+                      length_resolution("spin_rpm", length_difference_in, both_re_aimed) / rs)
 
 
 def rank(candidates: list[dict[str, Any]], reference: dict[str, Any] | None, objective: str, *,
@@ -212,7 +225,8 @@ def rank(candidates: list[dict[str, Any]], reference: dict[str, Any] | None, obj
             head = groups[-1][0]
             same_window = head["in_window"] == c["in_window"]
             apart_in = (c.get("length_difference_in") or 0.0) - (head.get("length_difference_in") or 0.0)
-            tie = tie_resolution(objective, head["prediction"], head["score_resolution"], apart_in, optimum)
+            tie = tie_resolution(objective, head["prediction"], head["score_resolution"], apart_in, optimum,
+                                 re_aimed(head["prediction"]) and re_aimed(c["prediction"]))
             if same_window and abs(c["score"] - head["score"]) <= max(tie, 1e-12):
                 groups[-1].append(c)
                 continue

@@ -103,7 +103,8 @@ class _Model(_Strict):
 
 
 class SwingIn(_ShaftSource, _Model):
-    """A golfer's swing with a shaft.  The golfer's drive is never re-tuned to the shaft."""
+    """A golfer's swing with a shaft.  The golfer's drive is never re-tuned to the shaft; a shaft of another
+    length than the golfer's own swings the drive re-aimed for that length (the same for every shaft of it)."""
 
     golfer: str | dict[str, Any] | None = Field(
         default=None, json_schema_extra=string_enum(GOLFER_PRESETS),

@@ -130,10 +130,13 @@ def test_swing_preset_golfer_and_club(page, live_server, shot):
     assert abs(_first_number(page, "swing-loft-change")) < 0.5
     assert page.locator("#swing-warnings").count() == 0
     shot(page, "swing-preset", full_page=True)
-    # A 46.5 in build of it: the page says the timed drive was fitted on 45 in.
+    # A 46.5 in build of it: the page says the drive was fitted on 45 in and re-aimed for this length.
     page.select_option("#swing-shaft-a", str(long["id"]))
     _run_and_wait(page, 1)
-    assert "Swing preset long: this shaft is 1.50 in longer than the 45.00 in shaft" in page.inner_text("#swing-warnings")
+    warnings = page.inner_text("#swing-warnings")
+    assert "Swing preset long: this shaft is 1.50 in longer than the 45.00 in shaft" in warnings
+    assert "re-aimed for this length" in warnings
+    assert abs(_first_number(page, "swing-loft-change")) < 0.5  # the golfer keeps the loft at the new length
     shot(page, "swing-preset-length-warning", full_page=True)
     assert not page.js_errors
 

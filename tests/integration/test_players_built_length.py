@@ -80,9 +80,12 @@ def test_longer_shafts_are_cut_to_the_players_length_and_length_differences_wide
         assert d["carry_yd"]["difference_resolution"] > own_carry
         assert d["dynamic_loft_deg"]["difference_resolution"] == pytest.approx(
             math.hypot(ranking.resolution("dynamic_loft_deg", 0.0), per_in["dynamic_loft_deg"]))
-    # Swung uncut, the longer shaft's prediction differs from the own shaft's.
-    assert measured[raw]["prediction"]["delivery"]["dynamic_loft_deg"] != pytest.approx(
-        measured[own]["prediction"]["delivery"]["dynamic_loft_deg"], abs=0.05)
+    # Swung uncut, the longer shaft is the own shaft 1 in longer: the drive re-aimed for its length keeps
+    # the loft (within the fit's 0.5 deg) and the head speed rises with the length.
+    uncut, own_pred = measured[raw]["prediction"]["delivery"], measured[own]["prediction"]["delivery"]
+    assert uncut["dynamic_loft_deg"] == pytest.approx(own_pred["dynamic_loft_deg"], abs=0.5)
+    assert uncut["head_speed_mph"] > own_pred["head_speed_mph"] + 0.5
+    assert any("re-aimed for this length" in w for w in measured[raw]["prediction"]["warnings"])
 
     r = api_client.post(f"/api/v1/players/{fit['player_id']}/fits/{fit['id']}/rank", headers=h,
                         json={"filter": {"shaft_ids": [own]}, "length": "cut"})

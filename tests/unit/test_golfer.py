@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -253,33 +254,108 @@ def test_pga_driver_on_the_s_reference_carries_as_the_tour_row(pga_driver_shot):
 
 def test_a_shaft_of_another_length_than_the_fit_is_named_in_warnings(pga_driver_shot):
     """The presets were fitted on 45 in reference shafts: the same shaft cut 0.5 in shorter gets a
-    warning naming both lengths, the shaft itself none (docs/notes/issue-16.md, "Length")."""
+    warning naming both lengths and the re-aim, the shaft itself none (docs/notes/issue-16.md, "Length")."""
     g = pga_driver_shot["golfer"]
     assert g["length_difference_in"] == pytest.approx(0.0, abs=1e-9) and g["warnings"] == []
+    assert g["length_adaptation"] is None
     ref = reference_shaft("driver")
     d = swing_golfer(ref.trimmed(butt_mm=12.7), golfer_preset("pga-tour", "driver")).to_dict(
         include_history=False, include_trajectory=False)["golfer"]
     assert d["length_difference_in"] == pytest.approx(-0.5)
     (warning,) = d["warnings"]
-    assert "0.50 in shorter than the 45.00 in shaft" in warning
+    assert "0.50 in shorter than the 45.00 in shaft" in warning and "re-aimed for this length" in warning
     near = swing_golfer(ref.trimmed(butt_mm=5.0), golfer_preset("pga-tour", "driver")).to_dict(
         include_history=False, include_trajectory=False)["golfer"]
     assert near["warnings"] == []  # within G.LENGTH_WARNING_IN
+    assert near["length_adaptation"]["re_aimed"]  # beyond G.LENGTH_ADAPT_MM: re-aimed all the same
 
+
+def test_a_golfer_without_its_own_shaft_swings_another_length_as_fitted_and_says_so():
+    g = replace(golfer_preset("pga-tour", "driver"), own_shaft=None)
+    shot = swing_golfer(reference_shaft("driver").trimmed(butt_mm=25.4), g)
+    assert shot.golfer["length_adaptation"] is None
+    (warning,) = [w for w in shot.golfer["warnings"] if "1.00 in shorter" in w]
+    assert "stored without its own shaft" in warning
 
 
 def test_a_face_that_passes_the_ball_far_from_the_fits_height_is_named():
     """The pga-tour driver's face centre passes 0.5 mm below the ball's centre on its own shaft; cut
-    2 in shorter it passes about 15 mm lower, beyond G.CONTACT_HEIGHT_WARNING_MM, and says so."""
+    2 in shorter and swung with the drive as fitted (a golfer stored without its own shaft) it passes
+    about 15 mm lower, beyond G.CONTACT_HEIGHT_WARNING_MM, and says so.  Re-aimed for the length it
+    passes within the warning's reach (about 4 mm lower)."""
     g = golfer_preset("pga-tour", "driver")
     assert g.fit["shaft"]["head_height_at_ball_mm"] == pytest.approx(-0.5, abs=0.2)
-    shot = swing_golfer(reference_shaft("driver").trimmed(butt_mm=2 * 25.4), g)
+    short = reference_shaft("driver").trimmed(butt_mm=2 * 25.4)
+    shot = swing_golfer(short, replace(g, own_shaft=None))
     height = shot.to_dict(include_history=False)["impact"]["head_height_at_ball_mm"]
     assert height < -0.5 - G.CONTACT_HEIGHT_WARNING_MM
     assert any("lower than with the shaft the golfer was fitted on" in w for w in shot.golfer["warnings"])
+    re_aimed = swing_golfer(short, g)
+    assert abs(re_aimed.swing_impact.head_height_at_ball_mm + 0.5) < G.CONTACT_HEIGHT_WARNING_MM
+    assert not any("than with the shaft the golfer was fitted on" in w for w in re_aimed.golfer["warnings"])
     # A fit records the height for the shafts it is later compared with.
     fitted = fit_golfer(g.target, reference_shaft("driver"), "driver", start=g.drive)
     assert fitted.fit["shaft"]["head_height_at_ball_mm"] == pytest.approx(-0.5, abs=0.5)
+
+
+# ---- another length: the drive re-aimed (session 8) ----------------------------------------------------
+
+@pytest.mark.parametrize("inches", [-2.75, 1.0, 3.0])
+def test_another_length_keeps_the_golfers_delivery_and_effort(inches):
+    """The pga-tour driver's own shaft built 2.75 in shorter to 3 in longer (a 42.25 to 48 in driver):
+    attack, loft, path and face to path within the fit's 0.5 deg of what the fit achieved, head speed
+    rising with length as Kenny et al. 2008's golfers' ball speed did; the arm rate and release kept."""
+    g = golfer_preset("pga-tour", "driver")
+    built = g.own_shaft.built_to_length(g.own_shaft.length_mm + inches * 25.4)
+    shot = swing_golfer(built, g)
+    ad = shot.golfer["length_adaptation"]
+    assert ad["re_aimed"] and ad["length_in"] == pytest.approx(45.0 + inches)
+    assert set(ad["drive_change"]) == {"ball_forward_mm", "wrist_hold_stiffness_nm_per_rad", "plane_yaw_deg",
+                                       "roll_end_deg"}
+    got = shot.golfer["delivery"]
+    for q, v in G._aim_values(g).items():
+        assert got[q] == pytest.approx(v, abs=0.5), q
+    own_speed = g.fit["quantities"]["head_speed_mph"]["achieved"]
+    assert (got["head_speed_mph"] - own_speed) * inches > 0
+    assert abs(got["head_speed_mph"] - own_speed) < 2.0 * abs(inches)  # mph per in: Kenny's ball +1.0 / 1.48
+
+
+def test_flex_still_changes_the_delivery_at_another_length():
+    """One re-aimed drive for every shaft of that length: at 48 in EI x0.7 against x1.3 keeps the
+    flex ordering of issue 17 (loft and lead soft > stiff, head speed within 1 %)."""
+    g = golfer_preset("pga-tour", "driver")
+    built = g.own_shaft.built_to_length(48.0 * 25.4)
+    soft, stiff = (swing_golfer(built.scaled(s), g) for s in (0.7, 1.3))
+    assert soft.golfer["length_adaptation"]["drive_change"] == stiff.golfer["length_adaptation"]["drive_change"]
+    s, t = soft.to_dict(include_history=False)["impact"], stiff.to_dict(include_history=False)["impact"]
+    assert s["dynamic_loft_deg"] > t["dynamic_loft_deg"] + 0.5
+    assert s["lead_deflection_mm"] > t["lead_deflection_mm"]
+    assert abs(s["head_speed_mph"] / t["head_speed_mph"] - 1.0) < 0.01
+
+
+def test_a_drive_that_cannot_be_re_aimed_swings_as_fitted_and_names_why():
+    """The tour 7-iron drive has its wrist hold and release on their bounds: built 1.5 in shorter, no
+    re-aim takes off the loft the length adds, so it swings as fitted and says so."""
+    g = golfer_preset("pga-tour", "7-iron")
+    shot = swing_golfer(g.own_shaft.built_to_length(g.own_shaft.length_mm - 1.5 * 25.4), g)
+    ad = shot.golfer["length_adaptation"]
+    assert ad["re_aimed"] is False and "off" in ad["reason"]
+    assert any("no re-aim was found" in w for w in shot.golfer["warnings"])
+
+
+def test_the_own_shaft_round_trips_with_the_golfer_and_a_bad_one_is_named():
+    g = golfer_preset("pga-tour", "driver")
+    back = Golfer.from_dict(json.loads(json.dumps(g.to_dict())))
+    assert back.own_shaft.to_dict() == g.own_shaft.to_dict()
+    bad = g.to_dict()
+    bad["own_shaft"]["ei_nm2"][2] = -1.0
+    with pytest.raises(SwingInputError) as err:
+        Golfer.from_dict(bad)
+    assert err.value.field == "golfer.own_shaft.ei_nm2" and "row 3" in err.value.reason
+    bad["own_shaft"] = {"position_mm": [1, 2, 3]}
+    with pytest.raises(SwingInputError) as err:
+        Golfer.from_dict(bad)
+    assert err.value.field == "golfer.own_shaft.ei_nm2"
 
 
 # ---- the pw, outside the calibration (session 7) -----------------------------------------------------

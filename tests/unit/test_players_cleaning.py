@@ -142,3 +142,17 @@ def test_a_length_difference_widens_the_resolutions_and_ties_shafts_of_different
     assert out[0]["tied"] and out[1]["tied"] and out[0]["rank"] == out[1]["rank"] == 1
     d = out[1]["differences"]["carry_yd"]
     assert d["difference_resolution"] == pytest.approx(shorter)
+
+
+def test_a_candidate_whose_drive_was_not_re_aimed_takes_the_as_fitted_length_figures():
+    """Swung at another length with the drive as fitted (no re-aim found), a candidate's length term is
+    the timed drive's, ``length_per_in_as_fitted``: 2.58 against 0.21 deg of loft per inch."""
+    ref = _pred(262.0)
+    table = ranking.resolution_table()
+    fitted, aimed = table["length_per_in_as_fitted"]["quantities"], table["length_per_in"]["quantities"]
+    assert fitted["dynamic_loft_deg"] > 5 * aimed["dynamic_loft_deg"]
+    base = ranking.resolution("dynamic_loft_deg", 13.0)
+    for flag, per_in in ((True, aimed), (None, aimed), (False, fitted)):
+        pred = {**ref, "length_re_aimed": flag}
+        assert ranking.difference_resolution("dynamic_loft_deg", pred, ref, -1.0) == pytest.approx(
+            np.hypot(base, per_in["dynamic_loft_deg"])), flag

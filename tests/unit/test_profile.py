@@ -311,3 +311,33 @@ def test_trimmed_and_scaled_keep_the_mass_table():
     d = p.to_dict()
     assert d["mass_position_mm"] == pos.tolist()
     assert d["mass_per_length_kg_per_m"] == pytest.approx(rho.tolist())
+
+
+@pytest.mark.parametrize("kind", ["uniform", "linear", "table"])
+def test_extended_continues_the_butt_and_trims_back(kind):
+    """A butt extension of 76.2 mm (3 in): EI and mass per length of the butt end continue, the mass grows
+    by rho(L) d, and cutting it off again gives the shaft back."""
+    if kind == "table":
+        pos, rho = _table()
+        p = make(mass_kg=float(np.trapezoid(rho, pos * 1e-3)), mass_position_mm=pos, mass_per_length_kg_per_m=rho)
+    else:
+        p = make(mass_kg=0.065, balance_point_mm=None if kind == "uniform" else 620.0)
+    d = 76.2
+    e = p.extended(d)
+    rho_butt = float(p.mass_per_length_at(np.array([p.length_m]))[0])
+    assert e.length_mm == pytest.approx(p.length_mm + d)
+    assert e.mass_kg == pytest.approx(p.mass_kg + rho_butt * d * 1e-3, rel=1e-12)
+    beyond = np.linspace(p.length_m, e.length_m, 5)
+    assert e.mass_per_length_at(beyond) == pytest.approx(rho_butt, rel=1e-12)
+    assert e.ei_at(beyond) == pytest.approx(p.ei_at(np.array([p.length_m]))[0], rel=1e-12)
+    probe = np.linspace(0.0, p.length_m, 40)
+    assert e.ei_at(probe) == pytest.approx(p.ei_at(probe), rel=1e-12)
+    back = e.trimmed(butt_mm=d)
+    assert back.mass_kg == pytest.approx(p.mass_kg, rel=1e-12)
+    assert back.balance_point_mm == pytest.approx(p.balance_point_mm or p.length_mm / 2, abs=1e-6)
+    assert back.mass_per_length_at(probe) == pytest.approx(p.mass_per_length_at(probe), rel=1e-9)
+    assert p.built_to_length(p.length_mm) is p
+    assert p.built_to_length(p.length_mm + d).length_mm == pytest.approx(e.length_mm)
+    assert p.built_to_length(p.length_mm - d).length_mm == pytest.approx(p.length_mm - d)
+    with pytest.raises(ProfileError):
+        p.extended(-1.0)

@@ -51,7 +51,7 @@ from app.physics import units
 from app.physics.clubs import CLUB_NAMES, club_spec
 from app.physics.flight import AirConditions, Ball
 from app.physics.impact import ClubHead
-from app.physics.profile import EIProfile
+from app.physics.profile import EIProfile, ProfileError
 from app.physics.swing.robot import RobotSwing, SwingInputError, run_swing
 from app.physics.swing.shot import MAX_BALL_MISS_MM, ShotOptions, ShotResult, club_for, simulate_shot
 
@@ -215,6 +215,10 @@ class Golfer:
         ``swings`` (simulations the fit took) and ``converged``.
     source : str
         Where the delivery comes from.
+    own_shaft : EIProfile or None
+        The shaft the drive was fitted with.  A shaft of another length is swung with the drive
+        re-aimed on this shaft built to that length (:func:`length_adapted_drive`); None (a golfer
+        stored without it) swings the drive as fitted, with a warning.
     """
 
     name: str
@@ -223,16 +227,18 @@ class Golfer:
     target: DeliveryTarget
     fit: dict = field(default_factory=dict)
     source: str = ""
+    own_shaft: EIProfile | None = None
 
     def to_dict(self) -> dict:
         return {"name": self.name, "club": self.club, "source": self.source, "target": self.target.to_dict(),
-                "drive": self.drive.to_dict(), "fit": self.fit}
+                "drive": self.drive.to_dict(), "fit": self.fit,
+                "own_shaft": None if self.own_shaft is None else self.own_shaft.to_dict()}
 
     @classmethod
     def from_dict(cls, d: dict) -> Golfer:
         """Inverse of :meth:`to_dict`; a bad field raises :class:`SwingInputError` naming its path."""
         _req(isinstance(d, dict), "golfer", "must be an object")
-        allowed = {"name", "club", "source", "target", "drive", "fit"}
+        allowed = {"name", "club", "source", "target", "drive", "fit", "own_shaft"}
         for k in d:
             _req(k in allowed, f"golfer.{k}", f"unknown field; expected some of {sorted(allowed)}")
         for k in ("club", "target", "drive"):
@@ -244,7 +250,27 @@ class Golfer:
         fit = d.get("fit", {})
         _req(isinstance(fit, dict), "golfer.fit", "must be an object")
         return cls(name=name, club=club, drive=drive_from_dict(d["drive"], "golfer.drive."),
-                   target=DeliveryTarget.from_dict(d["target"], "golfer.target."), fit=fit, source=source)
+                   target=DeliveryTarget.from_dict(d["target"], "golfer.target."), fit=fit, source=source,
+                   own_shaft=_own_shaft_from_dict(d.get("own_shaft")))
+
+
+def _own_shaft_from_dict(d) -> EIProfile | None:
+    """An :meth:`EIProfile.to_dict` back (None stays None); a bad one names ``golfer.own_shaft.<field>``."""
+    if d is None:
+        return None
+    _req(isinstance(d, dict), "golfer.own_shaft", "must be an object (EIProfile.to_dict()) or null")
+    known = {f.name for f in fields(EIProfile) if f.init}
+    for k in d:
+        _req(k in known, f"golfer.own_shaft.{k}", f"unknown field; expected some of {sorted(known)}")
+    for k in ("position_mm", "ei_nm2", "length_mm", "mass_kg"):
+        _req(k in d, f"golfer.own_shaft.{k}", "is required")
+    try:
+        return EIProfile(**d)
+    except ProfileError as exc:
+        where = "" if exc.row is None else f"row {exc.row}: "
+        raise SwingInputError(f"golfer.own_shaft.{exc.field}", where + exc.reason) from None
+    except (TypeError, ValueError) as exc:
+        raise SwingInputError("golfer.own_shaft", str(exc)) from None
 
 
 # ---- clubs and reference shafts -----------------------------------------------------------------
@@ -331,9 +357,9 @@ _KNOBS = (("arm_rate_rad_s", 0.05, 5.0, 38.0),
           ("wrist_release_s", 0.002, 0.06, None))  # upper bound: 0.9 T
 
 
-def _bounds(drive: RobotSwing) -> tuple[np.ndarray, np.ndarray]:
-    hi = [k[3] if k[3] is not None else 0.9 * drive.downswing_time_s for k in _KNOBS]
-    return np.array([k[2] for k in _KNOBS]), np.array(hi)
+def _bounds(drive: RobotSwing, knobs) -> tuple[np.ndarray, np.ndarray]:
+    hi = [k[3] if k[3] is not None else 0.9 * drive.downswing_time_s for k in knobs]
+    return np.array([k[2] for k in knobs]), np.array(hi)
 
 
 def delivery_of(run_impact, quantities=tuple(TOLERANCES), reference_point: str | None = None) -> dict[str, float]:
@@ -369,19 +395,20 @@ class _Swinger:
     """Runs the drive on one club model and returns the residuals (counted)."""
 
     def __init__(self, profile: EIProfile, setup: ClubSetup, options: ShotOptions, target: DeliveryTarget,
-                 base: RobotSwing):
+                 base: RobotSwing, *, knobs=None, values: dict[str, float] | None = None):
         self.club = club_for(profile, setup.head, options)
         self.plane = setup.head.lie_deg if base.plane_angle_deg is None else base.plane_angle_deg
         self.target = target
-        self.values = target.values()
+        self.values = target.values() if values is None else values
         self.quantities = tuple(self.values)
         self.tol = np.array([TOLERANCES[q] for q in self.quantities])
         self.base = base
+        self.knobs = _KNOBS if knobs is None else knobs  # the fit's six unless told
         self.swings = 0
         self.height_mm: float | None = None  # face centre above the ball's centre at the last impact
 
     def drive(self, x: np.ndarray) -> RobotSwing:
-        return replace(self.base, **{k[0]: float(v) for k, v in zip(_KNOBS, x, strict=True)})
+        return replace(self.base, **{k[0]: float(v) for k, v in zip(self.knobs, x, strict=True)})
 
     def delivery(self, x: np.ndarray) -> dict[str, float] | None:
         self.swings += 1
@@ -435,8 +462,8 @@ def _bounded_step(jac: np.ndarray, r: np.ndarray, lam: float, x, lo, hi) -> np.n
 def _levenberg_marquardt(sw: _Swinger, x0: np.ndarray, *, max_swings: int = 80) -> tuple[np.ndarray, np.ndarray]:
     """Bounded damped Gauss-Newton on the scaled knobs, with a trust radius (in finite-difference
     steps) and Broyden rank-1 updates between full Jacobians."""
-    steps = np.array([k[1] for k in _KNOBS])
-    lo, hi = _bounds(sw.base)
+    steps = np.array([k[1] for k in sw.knobs])
+    lo, hi = _bounds(sw.base, sw.knobs)
     x = np.clip(x0, lo, hi)
     r = sw.residual(x)
     if r is None:
@@ -557,7 +584,7 @@ def fit_golfer(target: DeliveryTarget, profile: EIProfile, club: str = "driver",
 
 def _fit_from(target, profile, club, setup, options, base, name, source, shaft_label, max_swings) -> Golfer:
     sw = _Swinger(profile, setup, options, target, base)
-    x0 = np.array([getattr(base, k[0]) for k in _KNOBS])
+    x0 = np.array([getattr(base, k[0]) for k in sw.knobs])
     # First make the speed roughly right (speed is nearly proportional to the arm rate).
     d0 = sw.delivery(x0)
     if d0 is not None and d0["head_speed_mph"] > 0:
@@ -571,7 +598,7 @@ def _fit_from(target, profile, club, setup, options, base, name, source, shaft_l
         w = fit["quantities"][worst]
         raise SwingInputError(worst, f"no drive of this robot reproduces {w['target']:g} with this shaft "
                                      f"(best {w['achieved']:.2f} after {sw.swings} swings)")
-    return Golfer(name=name, club=club, drive=drive, target=target, fit=fit, source=source)
+    return Golfer(name=name, club=club, drive=drive, target=target, fit=fit, source=source, own_shaft=profile)
 
 
 def _fit_report(sw: _Swinger, achieved: dict | None, profile: EIProfile, shaft_label: str) -> dict:
@@ -599,9 +626,10 @@ def swing_golfer(profile: EIProfile, golfer: Golfer, *, club: str | None = None,
                                       f"with a golfer fitted or preset for the {club}")
     setup = club_setup(club)
     options = default_options(club, options)
-    checks = length_check(profile, golfer)
+    drive, adaptation = length_adapted_drive(golfer, profile.length_mm, options)
+    checks = {**length_check(profile, golfer, adaptation), "length_adaptation": adaptation}
     try:
-        shot = simulate_shot(profile, golfer.drive, setup.head, ball, air, options)
+        shot = simulate_shot(profile, drive, setup.head, ball, air, options)
     except SwingInputError as exc:
         diff_in = checks["length_difference_in"]
         if exc.field != "swing" or diff_in is None or abs(diff_in) <= LENGTH_WARNING_IN:
@@ -627,6 +655,98 @@ def swing_golfer(profile: EIProfile, golfer: Golfer, *, club: str | None = None,
         checks["warnings"].append(outside)
     shot.golfer = {**golfer.to_dict(), "swung_club": club, "delivery": got, "delivery_change": change, **checks}
     return shot
+
+
+# ---- another length ---------------------------------------------------------------------------
+
+# The knobs a golfer re-aims with for a club of another length: ball position (attack), how firmly the
+# wrists hold the lag (loft), plane direction (path) and the roll (face to path).  The arm's rate, the
+# release time and the drive's shape (its effort and timing) stay, so head speed follows the length.
+# With the release time in place of the hold, the tour driver's re-aim for +1 and +3 in ran the release
+# to its bound and left attack and loft 0.5-1.5 deg off, and at -2 in moved the head speed +2.6 %
+# (a /tmp script, 2026-12-18 11:40 UTC); with the hold it converged in 7-8 swings at every length.
+_AIM_KNOBS = tuple(k for k in _KNOBS if k[0] in ("ball_forward_mm", "wrist_hold_stiffness_nm_per_rad",
+                                                  "plane_yaw_deg", "roll_end_deg"))
+# A shaft within this of the own shaft's length swings the drive as fitted (0.5 mm: the 1/64 in a
+# clubmaker cuts to).
+LENGTH_ADAPT_MM = 0.5
+_ADAPTED: dict[str, tuple[RobotSwing, dict]] = {}
+_ADAPTED_MAX = 64
+
+
+def _aim_values(golfer: Golfer) -> dict[str, float]:
+    """The delivery the re-aim keeps: what the fit achieved with the own shaft (its targets where the fit
+    does not say), without head speed."""
+    fitted = (golfer.fit or {}).get("quantities", {})
+    out = {}
+    for q, v in golfer.target.values().items():
+        if q == "head_speed_mph":
+            continue
+        achieved = fitted.get(q, {}).get("achieved")
+        out[q] = float(achieved) if _fin(achieved) else float(v)
+    return out
+
+
+def length_adapted_drive(golfer: Golfer, length_mm: float, options: ShotOptions) -> tuple[RobotSwing, dict | None]:
+    """The golfer's drive for a club of ``length_mm``, and what was done (None: swung as fitted).
+
+    A golfer handed a longer or shorter club keeps their effort and re-aims: golfers hitting drivers
+    4 in apart kept launch, spin and accuracy, and their ball speed rose with length (Kenny, Wallace &
+    Otto, Sports Biomechanics 7(3):322-332, 2008).  So the drive's aim knobs (:data:`_AIM_KNOBS`) are
+    refitted until the golfer's **own shaft built to this length** (:meth:`EIProfile.built_to_length`:
+    butt-cut, or the butt continued) delivers the attack, dynamic loft (or shaft lean), path and face
+    to path the fit achieved with the own shaft at its length; arm rate, release and shape stay.
+    Every shaft of this length then swings that one drive unchanged, so flex still changes the
+    delivery as the physics says, and nothing is re-tuned per shaft.  The re-aim depends only on the
+    golfer, the length and the model options (resolution, grip, strike; the shaft's torque is taken at
+    the fit's default, not the candidate's), and is cached on them.
+
+    Within :data:`LENGTH_ADAPT_MM` of the own shaft's length, or for a golfer stored without its own
+    shaft, the drive is returned as fitted (None).  Otherwise the dict holds ``re_aimed``: True with
+    the lengths, ``drive_change`` per knob, the ``kept`` quantities and the ``swings`` taken; False with
+    the ``reason`` when no re-aim delivers every kept quantity within the fit's tolerance (the drive is
+    then returned as fitted: the tour 5- to 8-iron drives have their hold and release on their bounds,
+    and cannot take off the loft a shorter build adds beyond about 1 in).
+    """
+    own = golfer.own_shaft
+    if own is None or abs(length_mm - own.length_mm) <= LENGTH_ADAPT_MM:
+        return golfer.drive, None
+    # The shaft's own torsion is the candidate's, not the golfer's: the re-aim takes the fit's default, so
+    # that every shaft of this length swings one drive (a study sets each design's torque).
+    base = ShotOptions()
+    options = replace(options, record_history=False, torque_deg=base.torque_deg, gj_position_mm=base.gj_position_mm,
+                      gj_nm2=base.gj_nm2)
+    key = json.dumps([golfer.club, golfer.drive.to_dict(), golfer.target.to_dict(), _aim_values(golfer),
+                      own.to_dict(), round(float(length_mm), 3), repr(options)], sort_keys=True, default=str)
+    if key not in _ADAPTED:
+        if len(_ADAPTED) >= _ADAPTED_MAX:
+            _ADAPTED.pop(next(iter(_ADAPTED)))
+        _ADAPTED[key] = _reaim(golfer, own.built_to_length(length_mm), options)
+    return _ADAPTED[key]
+
+
+def _reaim(golfer: Golfer, built: EIProfile, options: ShotOptions) -> tuple[RobotSwing, dict]:
+    lengths = {"own_shaft_length_in": golfer.own_shaft.length_mm / units.MM_PER_IN,
+               "length_in": built.length_mm / units.MM_PER_IN}
+    values = _aim_values(golfer)
+    sw = _Swinger(built, club_setup(golfer.club), options, golfer.target, golfer.drive, knobs=_AIM_KNOBS,
+                  values=values)
+    x0 = np.array([getattr(golfer.drive, k[0]) for k in _AIM_KNOBS])
+    try:
+        x, r = _levenberg_marquardt(sw, x0, max_swings=60)
+    except SwingInputError:
+        return golfer.drive, {"re_aimed": False, **lengths, "swings": sw.swings,
+                              "reason": "the own shaft built to this length misses the ball under the drive"}
+    worst = int(np.argmax(np.abs(r)))
+    if abs(r[worst]) > 1.0:
+        return golfer.drive, {"re_aimed": False, **lengths, "swings": sw.swings,
+                              "reason": f"the best re-aim leaves {sw.quantities[worst]} "
+                                        f"{r[worst] * sw.tol[worst]:+.2f} off"}
+    drive = sw.drive(x)
+    return drive, {"re_aimed": True, **lengths, "swings": sw.swings,
+                   "drive_change": {k[0]: getattr(drive, k[0]) - getattr(golfer.drive, k[0]) for k in _AIM_KNOBS},
+                   "kept": {q: {"target": values[q], "achieved": values[q] + float(r[i] * sw.tol[i])}
+                            for i, q in enumerate(sw.quantities)}}
 
 
 @lru_cache(maxsize=16)
@@ -672,25 +792,37 @@ CONTACT_HEIGHT_WARNING_MM = 10.0
 LENGTH_WARNING_IN = 0.25
 
 
-def length_check(profile: EIProfile, golfer: Golfer) -> dict:
+def length_check(profile: EIProfile, golfer: Golfer, adaptation: dict | None = None) -> dict:
     """``length_difference_in`` (this shaft minus the one the golfer's drive was fitted on, None if the
     fit does not say) and ``warnings``.
 
-    The drive is timed, not aimed: under it a longer build of the same shaft releases later, with
-    1.0-2.4 deg/in less dynamic loft and a face 1.0-2.0 deg/in more open on the presets, where golfers
-    hitting drivers 4 in apart kept their launch, spin and accuracy (Kenny, Wallace & Otto 2008;
-    docs/notes/issue-16.md, "Length").  So a length change beyond :data:`LENGTH_WARNING_IN` is named.
+    Beyond :data:`LENGTH_WARNING_IN` the warning says what the model did with the length
+    (``adaptation``, from :func:`length_adapted_drive`): the drive re-aimed on the own shaft built to
+    this length, which Kenny et al. checked on drivers only; or the drive swung as fitted (no own shaft
+    stored, or no re-aim found), which changes loft and face by 1-2.4 deg per inch where golfers
+    correct both (docs/notes/issue-16.md, "Length").
     """
     fitted_in = (golfer.fit or {}).get("shaft", {}).get("length_in")
+    if golfer.own_shaft is not None:
+        fitted_in = golfer.own_shaft.length_mm / units.MM_PER_IN
     if fitted_in is None:
         return {"length_difference_in": None, "warnings": []}
     diff_in = profile.length_mm / units.MM_PER_IN - float(fitted_in)
     warnings = []
     if abs(diff_in) > LENGTH_WARNING_IN:
-        warnings.append(f"this shaft is {abs(diff_in):.2f} in {'longer' if diff_in > 0 else 'shorter'} than the "
-                        f"{float(fitted_in):.2f} in shaft the golfer's drive was fitted on: the same timed drive "
-                        "changes loft and face by 1-2.4 deg per inch, which a golfer would correct (not "
-                        "validated); fit the golfer with a shaft of this length for this comparison")
+        than = (f"this shaft is {abs(diff_in):.2f} in {'longer' if diff_in > 0 else 'shorter'} than the "
+                f"{float(fitted_in):.2f} in shaft the golfer's drive was fitted on: ")
+        if adaptation is not None and adaptation["re_aimed"]:
+            warnings.append(than + "the drive is re-aimed for this length (same effort; the golfer's own shaft "
+                            "built to it keeps attack, loft, path and face to path), as golfers did with drivers "
+                            "4 in apart (Kenny et al. 2008); head speed follows the length, and the length "
+                            "response is checked on drivers only")
+        else:
+            why = ("this golfer was stored without its own shaft" if adaptation is None
+                   else f"no re-aim was found: {adaptation['reason']}")
+            warnings.append(than + "the same timed drive changes loft and face by 1-2.4 deg per inch, which a "
+                            f"golfer would correct (not validated; {why}); fit the golfer with a shaft of this "
+                            "length for this comparison")
     return {"length_difference_in": diff_in, "warnings": warnings}
 
 
@@ -739,7 +871,7 @@ def golfer_preset(name: str, club: str = "driver") -> Golfer:
     _req("drive" in entry, "golfer", f"preset {name!r} {club} has no fitted drive; run refit_presets()")
     return Golfer(name=name, club=club, drive=drive_from_dict(entry["drive"]),
                   target=DeliveryTarget.from_dict(entry["target"]), fit=entry.get("fit", {}),
-                  source=_preset_source(name, club))
+                  source=_preset_source(name, club), own_shaft=reference_shaft(club))
 
 
 def _preset_source(name: str, club: str) -> str:
