@@ -8,9 +8,14 @@ Tolerant of form, strict about meaning:
 - case-insensitive header names with the unit in the name: a position column
   ``position_mm``, ``position_in`` or ``position_m`` (distance from the tip) and an EI
   column ``ei_nm2`` or ``ei_lbf_in2``;
+- an optional mass-per-length column, the shaft's tabulated mass at the EI rows' positions (the
+  ``mass_profile`` of the shaft an upload creates): ``mass_g_per_in``, ``mass_g_per_mm`` or
+  ``mass_kg_per_m`` (:data:`MASS_COLUMNS`).  When the header has one, every data row needs a
+  value there: a number >= 0 and at most ``MAX_MASS_G_PER_IN`` (50 g/in) once converted;
 - other columns (a machine's load, deflection or temperature readings) are ignored and
   reported in :attr:`ParsedCsv.ignored_columns`; two columns for the same quantity
-  (``position_mm`` and ``position_in``) are ambiguous and rejected.
+  (``position_mm`` and ``position_in``, ``mass_g_per_in`` and ``mass_kg_per_m``) are ambiguous and
+  rejected.
 
 Rejected with the 1-based data row (header = row 0) and the column as written in the
 header: empty files, text that is not UTF-8, missing columns, rows with the wrong number
@@ -21,7 +26,10 @@ and more than ``max_rows`` data rows.  Every bad row is reported at once, up to
 the shaft and reaching past 70 mm, with a hint when the numbers look like another unit:
 "looks like lbf in^2: use the `ei_lbf_in2` header") is checked with the shaft's length, and
 :func:`app.physics.profile.profile_from_points` checks the rest; :func:`locate_profile_error`
-turns its :class:`~app.physics.profile.ProfileError` into the CSV's row and column.
+turns its :class:`~app.physics.profile.ProfileError` into the CSV's row and column.  The mass
+table is checked on store as a JSON-posted ``mass_profile`` is (it must integrate to the shaft's
+mass within 1 %), its errors at the file's row and mass column
+(:func:`app.shafts.service.check_shaft_mass_table`).
 """
 
 from __future__ import annotations
@@ -36,7 +44,7 @@ from typing import Any
 from app.core.errors import InputError, InputErrors
 from app.physics.plausibility import UNIT_WORDS, implausible_points
 from app.physics.profile import ProfileError
-from app.physics.units import MM_PER_IN, lbf_in2_to_nm2, m_to_mm
+from app.physics.units import MM_PER_IN, kg_per_m_to_g_per_in, lbf_in2_to_nm2, m_to_mm
 
 FILE_LOC = ("body", "file")
 # Most bad rows one 422 lists: enough to fix a rack file in one go, short enough to read.
@@ -52,6 +60,16 @@ EI_COLUMNS = {
     "ei_nm2": lambda v: v,
     "ei_lbf_in2": lbf_in2_to_nm2,
 }
+# Mass per length -> g/in, the unit of the API's ``mass_profile`` (``MassPoint.mass_g_per_in``), so a
+# ``mass_g_per_in`` file is stored exactly as written.
+MASS_COLUMNS = {
+    "mass_g_per_in": lambda v: v,
+    "mass_g_per_mm": lambda v: v * MM_PER_IN,
+    "mass_kg_per_m": kg_per_m_to_g_per_in,
+}
+MASS_UNIT_WORDS = {"mass_g_per_in": "g/in", "mass_g_per_mm": "g/mm", "mass_kg_per_m": "kg/m"}
+# ``MassPoint.mass_g_per_in``'s bound: 50 g/in is over ten times a steel shaft's 2.5-3.5 g/in.
+MAX_MASS_G_PER_IN = 50.0
 
 # Plain decimal numbers only: float() would also take "nan", "inf" and "1_000".
 _NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
@@ -77,6 +95,11 @@ class ParsedCsv:
         Other header names, whose values were not read.
     separator : str
         ``","`` or ``";"``.
+    mass_g_per_in : list of float or None
+        Mass per length (g/in, the ``mass_profile`` unit) at each point's position, in file order;
+        None when the file has no mass column.
+    mass_column : str or None
+        The header name the mass per length was read from (``"mass_kg_per_m"`` ...), or None.
     """
 
     position_mm: list[float]
@@ -86,10 +109,25 @@ class ParsedCsv:
     ei_column: str
     ignored_columns: tuple[str, ...]
     separator: str
+    mass_g_per_in: list[float] | None = None
+    mass_column: str | None = None
 
     def column_for(self, field: str) -> str:
-        """The header name of the file column that holds the API field ``field``."""
-        return {"position_mm": self.position_column, "ei_nm2": self.ei_column}.get(field, field)
+        """The header name of the file column that holds the API field ``field`` (also the physics'
+        mass-table fields and the ``mass_profile`` entry's)."""
+        mass = self.mass_column or field
+        return {"position_mm": self.position_column, "ei_nm2": self.ei_column,
+                "mass_position_mm": self.position_column, "position_in": self.position_column,
+                "mass_per_length_kg_per_m": mass, "mass_g_per_in": mass}.get(field, field)
+
+    @property
+    def mass_profile(self) -> list[dict[str, float]] | None:
+        """The mass column as a shaft's ``mass_profile`` (``[{"position_in", "mass_g_per_in"}]``, one
+        station per point), or None without one."""
+        if self.mass_g_per_in is None:
+            return None
+        return [{"position_in": p / MM_PER_IN, "mass_g_per_in": m}
+                for p, m in zip(self.position_mm, self.mass_g_per_in, strict=True)]
 
     @property
     def position_unit(self) -> str:
@@ -136,8 +174,10 @@ def _sniff_separator(header: str) -> str:
     )
 
 
-def _pick_column(header: list[str], accepted: dict, quantity: str) -> int:
+def _pick_column(header: list[str], accepted: dict, quantity: str, *, optional: bool = False) -> int | None:
     found = [i for i, name in enumerate(header) if name in accepted]
+    if not found and optional:
+        return None
     if not found:
         names = ", ".join(accepted)
         raise InputError(FILE_LOC, f"missing the {quantity} column: the header needs one of {names}",
@@ -178,7 +218,8 @@ def parse_ei_csv(data: bytes, *, max_rows: int, length_mm: float | None = None) 
     Returns
     -------
     ParsedCsv
-        Points in mm from the tip and N m^2, not yet checked for physical meaning.
+        Points in mm from the tip and N m^2 (and the mass per length in g/in when the file has a
+        mass column), not yet checked for physical meaning.
 
     Raises
     ------
@@ -200,11 +241,14 @@ def parse_ei_csv(data: bytes, *, max_rows: int, length_mm: float | None = None) 
                          row=0, column=duplicates[0])
     pos_i = _pick_column(header, POSITION_COLUMNS, "position")
     ei_i = _pick_column(header, EI_COLUMNS, "EI")
+    mass_i = _pick_column(header, MASS_COLUMNS, "mass per length", optional=True)
     to_mm = POSITION_COLUMNS[header[pos_i]]
     to_nm2 = EI_COLUMNS[header[ei_i]]
+    read = [pos_i, ei_i] if mass_i is None else [pos_i, ei_i, mass_i]
 
     position_mm: list[float] = []
     ei_nm2: list[float] = []
+    mass_g_per_in: list[float] = []
     rows: list[int] = []
     bad: list[InputError] = []
     more = 0
@@ -226,9 +270,16 @@ def parse_ei_csv(data: bytes, *, max_rows: int, length_mm: float | None = None) 
                     values.append(float(convert(_number(cells[i], separator, row, header[i]))))
                 except InputError as err:
                     errors.append(err)
+            if mass_i is not None:
+                try:
+                    values.append(_mass_g_per_in(cells[mass_i], separator, row, header[mass_i]))
+                except InputError as err:
+                    errors.append(err)
             if not errors:
                 position_mm.append(values[0])
                 ei_nm2.append(values[1])
+                if mass_i is not None:
+                    mass_g_per_in.append(values[2])
                 rows.append(row)
         # Every bad row at once (up to a cap), so a rack file is fixed in one attempt.
         for err in errors:
@@ -248,8 +299,27 @@ def parse_ei_csv(data: bytes, *, max_rows: int, length_mm: float | None = None) 
         raise InputErrors(bad, more)
     if not rows:
         raise InputError(FILE_LOC, "the file has a header but no data rows", row=1)
-    ignored = tuple(n for i, n in enumerate(header) if i not in (pos_i, ei_i))
-    return ParsedCsv(position_mm, ei_nm2, rows, header[pos_i], header[ei_i], ignored, separator)
+    ignored = tuple(n for i, n in enumerate(header) if i not in read)
+    return ParsedCsv(position_mm, ei_nm2, rows, header[pos_i], header[ei_i], ignored, separator,
+                     None if mass_i is None else mass_g_per_in, None if mass_i is None else header[mass_i])
+
+
+def _mass_g_per_in(cell: str, separator: str, row: int, column: str) -> float:
+    """A mass-per-length cell in g/in; a negative or out-of-range value is the cell's error, with
+    the header that would make it plausible."""
+    raw = _number(cell, separator, row, column)
+    unit = MASS_UNIT_WORDS[column]
+    if raw < 0.0:
+        raise InputError(FILE_LOC, f"must be >= 0 {unit}, got {raw:g}", row=row, column=column)
+    value = float(MASS_COLUMNS[column](raw))
+    if value > MAX_MASS_G_PER_IN:
+        after = "" if column == "mass_g_per_in" else f" ({value:.4g} g/in after converting {column})"
+        # g/mm and kg/m are the same factor (25.4 g/in), so the only other reading is g/in.
+        as_g_per_in = column != "mass_g_per_in" and raw <= MAX_MASS_G_PER_IN
+        hint = "; looks like g/in: use the `mass_g_per_in` header" if as_g_per_in else ""
+        raise InputError(FILE_LOC, f"{raw:g} {unit}{after} is more than {MAX_MASS_G_PER_IN:g} g/in, over ten "
+                                   f"times a steel shaft's mass per length{hint}", row=row, column=column)
+    return value
 
 
 def locate_profile_error(parsed: ParsedCsv, err: ProfileError) -> InputError:
@@ -261,6 +331,9 @@ def locate_profile_error(parsed: ParsedCsv, err: ProfileError) -> InputError:
     """
     row = parsed.rows[err.row - 1] if err.row is not None and 0 < err.row <= len(parsed.rows) else None
     column = parsed.column_for(err.field)
+    if err.field in ("mass_position_mm", "mass_per_length_kg_per_m"):
+        # The mass table's stations are the points (one per data row): its errors are the file's.
+        return InputError(FILE_LOC, f"mass per length: {err.reason}", row=row, column=column)
     # The physics speaks mm and N m^2; say so when the file used other units.
     msg = err.reason if column == err.field else f"{err.reason} (after converting {column} to {err.field})"
     return InputError(FILE_LOC, msg, row=row, column=column)
@@ -314,11 +387,17 @@ def check_json_points(position_mm: list[float], ei_nm2: list[float], length_mm: 
         raise InputErrors(errors, max(0, len(found) - MAX_REPORTED_ROWS))
 
 
-def write_ei_csv(position_mm: list[float], ei_nm2: list[float]) -> str:
-    """An EI profile as a CSV that :func:`parse_ei_csv` reads back (``position_mm,ei_nm2``)."""
+def write_ei_csv(position_mm: list[float], ei_nm2: list[float], mass_g_per_in: list[float] | None = None) -> str:
+    """An EI profile as a CSV that :func:`parse_ei_csv` reads back (``position_mm,ei_nm2``), with a
+    ``mass_g_per_in`` column when ``mass_g_per_in`` (g/in, one value per point) is given."""
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(["position_mm", "ei_nm2"])
-    for p, e in zip(position_mm, ei_nm2, strict=True):
-        writer.writerow([repr(float(p)), repr(float(e))])
+    if mass_g_per_in is None:
+        writer.writerow(["position_mm", "ei_nm2"])
+        for p, e in zip(position_mm, ei_nm2, strict=True):
+            writer.writerow([repr(float(p)), repr(float(e))])
+    else:
+        writer.writerow(["position_mm", "ei_nm2", "mass_g_per_in"])
+        for p, e, m in zip(position_mm, ei_nm2, mass_g_per_in, strict=True):
+            writer.writerow([repr(float(p)), repr(float(e)), repr(float(m))])
     return out.getvalue()

@@ -139,10 +139,18 @@ def export_library_csv(session: Session, lab_id: int) -> str:
 
 
 def export_shaft_csv(session: Session, lab_id: int, shaft_id: int) -> str:
-    """The shaft's latest EI profile as ``position_mm,ei_nm2`` (the upload reads it back), rounded."""
-    service.get_shaft(session, lab_id, shaft_id)
+    """The shaft's latest EI profile as ``position_mm,ei_nm2`` (the upload reads it back), rounded.
+
+    A ``mass_g_per_in`` column follows when the shaft's ``mass_profile`` has its stations at these
+    points (an uploaded file's mass column, or a table posted at the same positions), written as
+    stored (g/in, not rounded) so the upload reads the same table back.  A table at other stations
+    is left out rather than interpolated onto the points, which would change it: the JSON export
+    carries it whole.
+    """
+    shaft = service.get_shaft(session, lab_id, shaft_id)
     m = service.latest_measurement(session, lab_id, shaft_id)
     if m is None:
         raise NotFoundError("measurement set of shaft", shaft_id)
     return write_ei_csv([rounded("position_mm", float(p)) for p in m.position_mm],
-                        [rounded("ei_nm2", float(e)) for e in m.ei_nm2])
+                        [rounded("ei_nm2", float(e)) for e in m.ei_nm2],
+                        service.mass_at_points(shaft.mass_profile, m.position_mm))

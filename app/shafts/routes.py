@@ -223,7 +223,9 @@ async def upload_shaft(
     uow: UnitOfWorkDep,
     principal: WritePrincipal,
     file: Annotated[UploadFile, File(description="CSV: position_mm|position_in|position_m and "
-                                                 "ei_nm2|ei_lbf_in2 columns, ',' or ';'")],
+                                                 "ei_nm2|ei_lbf_in2 columns, ',' or ';'; optional "
+                                                 "mass_g_per_in|mass_g_per_mm|mass_kg_per_m column: the "
+                                                 "shaft's mass_profile at the EI positions")],
     name: Annotated[str, Form()],
     length_in: Annotated[str, Form()],
     mass_g: Annotated[str, Form()],
@@ -255,6 +257,8 @@ async def upload_shaft(
         except ValidationError as err:
             raise _form_error(err) from None
         parsed = _parse_csv(file, meta.length_in)
+        # A mass column is the shaft's mass_profile, checked on store as a JSON-posted one.
+        meta = service.file_mass_profile(meta, parsed)
         measurement = _measurement_from_csv(parsed, external_id, measured_at, source, file.filename,
                                             measured_frequencies)
 

@@ -25,7 +25,7 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 from app.core.types import NOT_BLANK_PATTERN, CleanTextModel, RequestModel, not_null
 from app.physics.plausibility import EI_RANGE_NM2, implausible_points
 from app.physics.units import MM_PER_IN
-from app.shafts.csv import MAX_REPORTED_ROWS, unit_hint
+from app.shafts.csv import MAX_MASS_G_PER_IN, MAX_REPORTED_ROWS, unit_hint
 
 
 def _as_utc(value: datetime) -> datetime:
@@ -128,8 +128,8 @@ class MassPoint(_Strict):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     position_in: float = Field(ge=0, le=60, description="Distance from the tip (in), on the shaft")
-    mass_g_per_in: float = Field(ge=0, le=50, description="Mass per length there (g/in); a steel shaft is "
-                                                          "about 2.5-3.5")
+    mass_g_per_in: float = Field(ge=0, le=MAX_MASS_G_PER_IN,
+                                 description="Mass per length there (g/in); a steel shaft is about 2.5-3.5")
 
 
 MassProfile = Annotated[list[MassPoint], Field(

@@ -13,10 +13,12 @@ import csv
 import hashlib
 import io
 import json
+import math
 from collections.abc import Sequence
 from datetime import UTC, datetime, timedelta
 from typing import Any
 
+from pydantic import TypeAdapter, ValidationError
 from sqlalchemy import bindparam, delete, func, or_, select
 from sqlalchemy.dialects.postgresql import insert as pg_insert
 from sqlalchemy.dialects.sqlite import insert as sqlite_insert
@@ -30,17 +32,26 @@ from app.core.errors import (
     ConflictError,
     InputError,
     NotFoundError,
+    plain_message,
     profile_input_error,
 )
 from app.core.read_path import read_rows
 from app.physics.profile import EIProfile, ProfileError, check_mass_table, profile_from_points
 from app.physics.units import MM_PER_IN, g_per_in_to_kg_per_m, g_to_kg
-from app.shafts.csv import ParsedCsv, check_json_points, check_points, locate_profile_error, write_ei_csv
+from app.shafts.csv import (
+    FILE_LOC,
+    ParsedCsv,
+    check_json_points,
+    check_points,
+    locate_profile_error,
+    write_ei_csv,
+)
 from app.shafts.models import IdempotencyKey, MeasurementSet, Shaft, ShaftTag
 from app.shafts.schemas import (
     EXPORT_FORMAT,
     BulkImport,
     LibraryExport,
+    MassProfile,
     MeasurementIn,
     MeasurementOut,
     MeasurementSummary,
@@ -108,17 +119,88 @@ def _mass_table_si(mass_profile: Sequence[Any] | None) -> tuple[list[float] | No
             [g_per_in_to_kg_per_m(p["mass_g_per_in"]) for p in table])
 
 
-def check_shaft_mass_table(meta: Shaft | ShaftFields, loc: tuple = ("body",)) -> None:
+def check_shaft_mass_table(meta: Shaft | ShaftFields, loc: tuple = ("body",), parsed: ParsedCsv | None = None) -> None:
     """A shaft's ``mass_profile`` against its length, mass and balance point, with or without a
-    measurement set (the points are checked with the table again when one comes)."""
+    measurement set (the points are checked with the table again when one comes).
+
+    ``parsed``: the CSV the table came from (its mass column, :func:`file_mass_profile`); its
+    points' meaning is checked first (a file in the wrong units gets the unit hint, not the
+    table's sum), and a table error names the file's row and column.
+    """
     if meta.mass_profile is None:
         return
+    from_file = parsed is not None and parsed.mass_column is not None
+    if from_file:
+        check_points(parsed, meta.length_in * MM_PER_IN)
     stations, values = _mass_table_si(meta.mass_profile)
     try:
         check_mass_table(stations, values, length_mm=meta.length_in * MM_PER_IN, mass_kg=g_to_kg(meta.mass_g),
                          balance_point_mm=None if meta.balance_point_in is None else meta.balance_point_in * MM_PER_IN)
     except ProfileError as err:
+        if from_file and err.field in MASS_TABLE_API_FIELDS:
+            raise locate_profile_error(parsed, err) from None
         raise profile_input_error(err, loc=loc) from None
+
+
+_MASS_PROFILE = TypeAdapter(MassProfile)
+
+
+def file_mass_profile(meta: ShaftFields, parsed: ParsedCsv) -> ShaftFields:
+    """``meta`` with the CSV's mass column as its ``mass_profile`` (``meta`` itself without one).
+
+    Raises
+    ------
+    InputError
+        At the file's row and column when the table breaks ``MassProfile``'s rules (at most 500
+        stations, each on the schema's ranges); its meaning is checked on store.
+    """
+    table = parsed.mass_profile
+    if table is None:
+        return meta
+    try:
+        return meta.model_copy(update={"mass_profile": _MASS_PROFILE.validate_python(table)})
+    except ValidationError as err:
+        first = err.errors()[0]
+        loc = first["loc"]
+        index = loc[0] if loc and isinstance(loc[0], int) else None
+        if index is None and first["type"] == "too_long":
+            index = first["ctx"]["max_length"]  # the first station past the limit
+        row = parsed.rows[index] if index is not None and index < len(parsed.rows) else None
+        field = loc[1] if len(loc) > 1 else "mass_g_per_in"
+        raise InputError(FILE_LOC, f"mass per length: {plain_message(first)}", row=row,
+                         column=parsed.column_for(str(field))) from None
+
+
+def mass_at_points(mass_profile: Sequence[Any] | None, position_mm: Sequence[float]) -> list[float] | None:
+    """The table's mass per length (g/in) at ``position_mm`` when its stations are those points
+    (within 1e-6 mm, the float noise of in <-> mm), else None: a table elsewhere is not forced onto
+    the points (the JSON export carries it whole)."""
+    if not mass_profile or len(mass_profile) != len(position_mm):
+        return None
+    table = [dict(p) if isinstance(p, dict) else p.model_dump() for p in mass_profile]
+    if all(math.isclose(t["position_in"] * MM_PER_IN, float(p), rel_tol=0.0, abs_tol=1e-6)
+           for t, p in zip(table, position_mm, strict=True)):
+        return [float(t["mass_g_per_in"]) for t in table]
+    return None
+
+
+def _check_file_mass(shaft: Shaft, parsed: ParsedCsv) -> None:
+    """A measurement CSV's mass column on an existing shaft must be the shaft's table at the same
+    stations: a measurement set is immutable and belongs to the shaft, so it does not change the
+    shaft's mass table (``PATCH mass_profile`` does); a re-uploaded export passes."""
+    column = parsed.mass_column
+    fix = "a measurement set does not change the shaft's mass table: PATCH the shaft's mass_profile, or leave " \
+          "the column out"
+    if not shaft.mass_profile:
+        raise InputError(FILE_LOC, f"this shaft has no mass_profile; {fix}", row=0, column=column)
+    stored = mass_at_points(shaft.mass_profile, parsed.position_mm)
+    if stored is None:
+        raise InputError(FILE_LOC, f"the shaft's mass_profile has {len(shaft.mass_profile)} stations, not this "
+                                   f"file's positions; {fix}", row=0, column=column)
+    for row, want, got in zip(parsed.rows, stored, parsed.mass_g_per_in, strict=True):
+        if not math.isclose(want, got, rel_tol=1e-9, abs_tol=1e-12):
+            raise InputError(FILE_LOC, f"{got:g} g/in, but the shaft's mass_profile has {want:g} g/in here; {fix}",
+                             row=row, column=column)
 
 
 def profile_of(shaft: Shaft, measurement: MeasurementSet) -> EIProfile:
@@ -349,6 +431,8 @@ def add_measurement(session: Session, lab_id: int, shaft: Shaft, data: Measureme
     position_mm = [p.position_mm for p in data.points]
     ei_nm2 = [p.ei_nm2 for p in data.points]
     _check_points(shaft, position_mm, ei_nm2, points_loc=points_loc, parsed=parsed)
+    if parsed is not None and parsed.mass_column is not None:
+        _check_file_mass(shaft, parsed)
     freqs = [f.model_dump() for f in data.measured_frequencies] if data.measured_frequencies else None
     digest = _content_hash(position_mm, ei_nm2, freqs)
     if data.external_id is not None:
@@ -385,8 +469,9 @@ def _replay_external(existing: MeasurementSet, digest: str) -> MeasurementSet:
     return existing
 
 
-def _new_shaft(session: Session, lab_id: int, data: ShaftFields, loc: tuple = ("body",)) -> Shaft:
-    check_shaft_mass_table(data, loc)
+def _new_shaft(session: Session, lab_id: int, data: ShaftFields, loc: tuple = ("body",),
+               parsed: ParsedCsv | None = None) -> Shaft:
+    check_shaft_mass_table(data, loc, parsed)
     values = data.model_dump(exclude={"tags", "measurement", "measurements", "predictions"})
     shaft = Shaft(lab_id=lab_id, **values)
     session.add(shaft)
@@ -402,7 +487,7 @@ def create_shaft(session: Session, lab_id: int, data: ShaftFields, measurement: 
     A bad measurement raises after the shaft was flushed; the caller's rollback (one
     transaction per request) removes both.
     """
-    shaft = _new_shaft(session, lab_id, data)
+    shaft = _new_shaft(session, lab_id, data, parsed=parsed)
     stats = None
     if measurement is not None:
         m, _created = add_measurement(session, lab_id, shaft, measurement, parsed=parsed,

@@ -23,6 +23,8 @@ const QUANTITIES = {
   deflection: { fitter: ["in", (m) => m / M_PER_IN, 3], si: ["mm", (m) => m * 1e3, 1] },
   diameter: { fitter: ["in", (m) => m / M_PER_IN, 3], si: ["mm", (m) => m * 1e3, 2] },
   mass: { fitter: ["g", (kg) => kg * 1e3, 1], si: ["kg", (kg) => kg, 4] },
+  // 1 kg/m = 1,000 g per 39.37 in = 25.4 g/in; a steel shaft is about 2.5-3.5 g/in.
+  massPerLength: { fitter: ["g/in", (kgm) => kgm * MM_PER_IN, 2], si: ["kg/m", (kgm) => kgm, 4] },
   speed: { fitter: ["mph", (v) => v / MPS_PER_MPH, 1], si: ["m/s", (v) => v, 2] },
   distance: { fitter: ["yd", (m) => m / M_PER_YD, 1], si: ["m", (m) => m, 1] },
   altitude: { fitter: ["ft", (m) => m / M_PER_FT, 0], si: ["m", (m) => m, 0] },

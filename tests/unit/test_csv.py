@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from app.core.errors import InputError
+from app.core.errors import InputError, InputErrors
 from app.physics.profile import STANDARD_POSITIONS_MM, ProfileError
 from app.physics.units import MM_PER_IN, NM2_PER_LBF_IN2
 from app.shafts.csv import locate_profile_error, parse_ei_csv, write_ei_csv
@@ -197,3 +197,81 @@ def test_good_file_builds_a_profile():
     profile = build_profile(45.0, 65.0, None, parsed.position_mm, parsed.ei_nm2)
     assert math.isclose(profile.length_mm, 45 * MM_PER_IN)
     assert profile.ei_at(0.0) == GOOD_EI[0]
+
+
+# --- the optional mass-per-length column (the shaft's mass_profile at the EI rows) -----------------
+
+
+@pytest.mark.parametrize("header, cells, g_per_in", [
+    ("mass_g_per_in", ["2.6", "2.8", "3.0"], [2.6, 2.8, 3.0]),
+    ("mass_g_per_mm", ["0.1", "0.11", "0.12"], [0.1 * MM_PER_IN, 0.11 * MM_PER_IN, 0.12 * MM_PER_IN]),
+    ("mass_kg_per_m", ["0.1", "0.11", "0.12"], [2.54, 2.794, 3.048]),
+    ("Mass_G_Per_In", ["2.6", "2.8", "3.0"], [2.6, 2.8, 3.0]),
+])
+def test_mass_column_is_read_in_g_per_in_at_the_ei_positions(header, cells, g_per_in):
+    rows = "".join(f"{p},{e},{m}\n" for p, e, m in zip((125, 175, 225), (30, 31, 32), cells, strict=True))
+    parsed = parse(f"position_mm,ei_nm2,{header}\n" + rows)
+    assert parsed.mass_g_per_in == pytest.approx(g_per_in, rel=1e-12)
+    assert parsed.mass_column == header.lower() and parsed.ignored_columns == ()
+    assert [s["position_in"] for s in parsed.mass_profile] == pytest.approx([125 / MM_PER_IN, 175 / MM_PER_IN,
+                                                                             225 / MM_PER_IN])
+    assert parsed.column_for("mass_g_per_in") == header.lower()
+
+
+def test_mass_column_in_inches_with_decimal_commas_keeps_the_stations():
+    parsed = parse("position_in;ei_lbf_in2;mass_g_per_in\n5;10000;2,5\n10;12000;2,75\n15;14000;3\n")
+    assert parsed.mass_profile == [{"position_in": 5.0, "mass_g_per_in": 2.5},
+                                   {"position_in": 10.0, "mass_g_per_in": 2.75},
+                                   {"position_in": 15.0, "mass_g_per_in": 3.0}]
+
+
+def test_without_a_mass_column_there_is_no_table():
+    parsed = parse(standard_csv())
+    assert parsed.mass_g_per_in is None and parsed.mass_column is None and parsed.mass_profile is None
+    # Another mass-like column is not the table (a total mass, a unit we do not read): ignored.
+    assert parse("position_mm,ei_nm2,mass_g\n125,30,65\n175,31,65\n225,32,65\n").mass_profile is None
+
+
+def test_bad_mass_cells_are_every_row_and_the_column_at_once():
+    with pytest.raises(InputErrors) as info:
+        parse("position_mm,ei_nm2,mass_g_per_in\n125,30,2.6\n175,31,\n225,32,-0.5\n275,33,heavy\n"
+              "325,34,NaN\n375,35,60\n425,36,2.9\n")
+    found = [(e.row, e.column) for e in info.value.errors]
+    assert found == [(2, "mass_g_per_in"), (3, "mass_g_per_in"), (4, "mass_g_per_in"), (5, "mass_g_per_in"),
+                     (6, "mass_g_per_in")]
+    messages = [e.msg for e in info.value.errors]
+    assert "empty" in messages[0]
+    assert "must be >= 0 g/in, got -0.5" in messages[1]
+    assert "not a number" in messages[2] and "finite" in messages[3]
+    assert "more than 50 g/in" in messages[4]
+
+
+def test_a_mass_in_the_wrong_unit_gets_a_hint():
+    err = error_of("position_mm,ei_nm2,mass_kg_per_m\n125,30,2.6\n175,31,2.7\n225,32,2.8\n")
+    assert (err.row, err.column) == (1, "mass_kg_per_m")
+    assert "66.04 g/in after converting mass_kg_per_m" in err.msg
+    assert "use the `mass_g_per_in` header" in err.msg
+
+
+def test_two_mass_columns_are_ambiguous():
+    err = error_of("position_mm,ei_nm2,mass_g_per_in,mass_kg_per_m\n125,30,2.6,0.1\n")
+    assert (err.row, err.column) == (0, "mass_kg_per_m")
+    assert "ambiguous mass per length" in err.msg and "mass_g_per_in and mass_kg_per_m" in err.msg
+
+
+def test_mass_table_error_from_the_physics_names_the_mass_column():
+    parsed = parse("position_mm,ei_nm2,mass_g_per_in\n125,30,4\n175,31,4\n225,32,4\n")
+    with pytest.raises(ProfileError) as info:
+        build_profile(45.0, 65.0, None, parsed.position_mm, parsed.ei_nm2, parsed.mass_profile)
+    err = locate_profile_error(parsed, info.value)
+    assert (err.row, err.column) == (None, "mass_g_per_in")
+    assert err.msg.startswith("mass per length: integrates to")
+
+
+def test_round_trip_through_writer_with_the_mass_column():
+    pos, ei, mass = [125.0, 175.5, 225.25], [30.1, 31.0, 32.5], [2.6, 2.7000000000000002, 3.125]
+    text = write_ei_csv(pos, ei, mass)
+    assert text.splitlines()[0] == "position_mm,ei_nm2,mass_g_per_in"
+    parsed = parse(text)
+    assert (parsed.position_mm, parsed.ei_nm2, parsed.mass_g_per_in) == (pos, ei, mass)
+    assert write_ei_csv(pos, ei).splitlines()[0] == "position_mm,ei_nm2"

@@ -1,5 +1,5 @@
 // Upload: a CSV from the EI machine (dropped, picked or pasted), a preview chart of the parsed
-// points before anything is saved, the shaft's details (and measured zonal frequencies), then one
+// points (and of the mass per length when the file has that column) before anything is saved, the shaft's details (and measured zonal frequencies), then one
 // multipart POST.  The server's 422 is shown where it belongs: on the CSV row and column, or on
 // the form field.
 
@@ -73,7 +73,8 @@ export function render(container) {
     h("h1", {}, "Upload a shaft"),
     h("div", { class: "grid-2" },
       h("div", { class: "panel" }, h("h2", {}, "1. EI data"), dropzone,
-        h("p", { class: "muted" }, "CSV columns: position_mm (or position_in) from the tip, and ei_nm2 (or ei_lbf_in2)."),
+        h("p", { class: "muted", id: "upload-columns-hint" }, "CSV columns: position_mm (or position_in) from the tip, and ei_nm2 (or ei_lbf_in2); "
+          + "optionally the mass per length at each position, mass_g_per_in (or mass_g_per_mm, mass_kg_per_m), which becomes the shaft's mass table."),
         h("label", { class: "field", for: "upload-paste" }, "Or paste rows"), paste,
         h("div", { class: "actions" }, pasteButton), sourceInfo),
       h("div", { class: "panel" }, h("h2", {}, "2. Preview"), previewHolder, rowsHolder)),
@@ -92,7 +93,8 @@ export function render(container) {
     source = { text, blob, filename };
     parsed = parseEiCsv(text);
     replaceChildren(errors);
-    sourceInfo.textContent = `${filename}: ${parsed.rows.length} data rows, ${parsed.positionMm.length} points read.`;
+    sourceInfo.textContent = `${filename}: ${parsed.rows.length} data rows, ${parsed.positionMm.length} points read`
+      + (parsed.massKgPerM ? `, with the mass per length (${parsed.columns.mass}).` : ".");
     saveButton.disabled = false;
     renderRows([]);
     if (!parsed.positionMm.length) {
@@ -111,14 +113,22 @@ export function render(container) {
     const typed = numberOrNull(inputs.length_in.value);
     const lengthMm = typed > 0 ? toSI("length", typed) * 1e3 : parsed.positionMm[parsed.positionMm.length - 1];
     const model = modelProfile(parsed.positionMm, parsed.eiNm2, lengthMm, "regions");
-    await plot("upload-preview-chart", [
+    const traces = [
       { x: show("position", model.xMm.map((x) => x / 1e3)), y: show("ei", model.eiNm2), mode: "lines", name: "Model (regions)", line: { color: "#9aa7ba" } },
       { x: show("position", parsed.positionMm.map((x) => x / 1e3)), y: show("ei", parsed.eiNm2), mode: "markers", name: "Measured points", marker: { size: 8, color: "#1f5fa8" } },
-    ], {
+    ];
+    const layout = {
       xaxis: { title: { text: axisTitle("Distance from tip", "position") } },
       yaxis: { title: { text: axisTitle("EI", "ei") } },
       margin: { l: 70, r: 10, t: 10, b: 50 },
-    });
+    };
+    // The file's mass column (the shaft's mass table once saved) on its own axis, in the page's units.
+    if (parsed.massKgPerM) {
+      traces.push({ x: show("position", parsed.positionMm.map((x) => x / 1e3)), y: show("massPerLength", parsed.massKgPerM), yaxis: "y2", mode: "lines+markers", name: "Mass per length", line: { color: "#b5651d", dash: "dot" }, marker: { size: 5, color: "#b5651d" } });
+      layout.yaxis2 = { title: { text: axisTitle("Mass per length", "massPerLength") }, overlaying: "y", side: "right", rangemode: "tozero", tickmode: "auto", showgrid: false };
+      layout.margin = { ...layout.margin, r: 70 };
+    }
+    await plot("upload-preview-chart", traces, layout);
   }
 
   function problemText(p) {
