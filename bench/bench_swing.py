@@ -87,7 +87,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=31)
     args = ap.parse_args()
-    positions, eis, _ = read_profile_csv(str(ROOT / "examples" / "sample_profile.csv"))
+    positions, eis, *_ = read_profile_csv(str(ROOT / "examples" / "sample_profile.csv"))
     profile = profile_from_points(positions, eis, length_mm=units.in_to_m(45.0) * 1e3, mass_kg=0.065)
     options = ShotOptions(record_history=False)
     new_swing = RobotSwing()

@@ -34,7 +34,7 @@ BEFORE_S = (0.06, 0.04, 0.02, 0.01, 0.0)
 
 
 def shafts() -> dict:
-    positions, eis, _ = read_profile_csv(str(ROOT / "examples" / "sample_profile.csv"))
+    positions, eis, *_ = read_profile_csv(str(ROOT / "examples" / "sample_profile.csv"))
     sample = profile_from_points(positions, eis, length_mm=units.in_to_m(45.0) * 1e3, mass_kg=0.065)
     pos = np.arange(125.0, 976.0, 50.0)
     test = profile_from_points(pos, 30.0 + 80.0 * (pos - 125.0) / 850.0, length_mm=1143.0, mass_kg=0.065)

@@ -53,7 +53,7 @@ def main() -> None:
     from app.physics.fitting.flex_chart import load_chart
     from app.physics.profile import EIProfile
 
-    pos, ei, _ = read_profile_csv(str(HERE / "sample_profile.csv"))
+    pos, ei, *_ = read_profile_csv(str(HERE / "sample_profile.csv"))
     pos, ei = np.asarray(pos), np.asarray(ei)
     chart = load_chart()
     manifest = {"about": __doc__.strip().splitlines()[0],

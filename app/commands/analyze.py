@@ -31,15 +31,18 @@ class CsvInputError(ValueError):
         super().__init__(f"{where}: {message}" if where else message)
 
 
-def read_profile_csv(path: str) -> tuple[list[float], list[float], list[int]]:
+def read_profile_csv(path: str) -> tuple[list[float], list[float], list[int], list[float] | None]:
     """Read an EI-profile CSV with the upload's parser (:func:`app.shafts.csv.parse_ei_csv`: header
-    ``position_mm,ei_nm2``, also ``position_in``/``position_m`` and ``ei_lbf_in2``, ``,`` or ``;``).
+    ``position_mm,ei_nm2``, also ``position_in``/``position_m`` and ``ei_lbf_in2``, ``,`` or ``;``,
+    and an optional mass-per-length column ``mass_g_per_in``/``mass_g_per_mm``/``mass_kg_per_m``).
 
     Returns
     -------
     position_mm, ei_nm2 : list of float
     rows : list of int
         The CSV data row of each point (blank lines are skipped but keep their number).
+    mass_g_per_in : list of float or None
+        The mass per length at each point, g/in; None without a mass column.
 
     Raises
     ------
@@ -58,7 +61,7 @@ def read_profile_csv(path: str) -> tuple[list[float], list[float], list[int]]:
         parsed = parse_ei_csv(data, max_rows=CLI_MAX_ROWS)
     except InputError as exc:
         raise CsvInputError(exc.msg, row=exc.row, column=exc.column) from None
-    return parsed.position_mm, parsed.ei_nm2, parsed.rows
+    return parsed.position_mm, parsed.ei_nm2, parsed.rows, parsed.mass_g_per_in
 
 
 # A file on the fitter's own disk: no upload limit, only a bound against a runaway file.
@@ -73,35 +76,51 @@ _PROFILE_OPTION_OF_FIELD = {"mass_kg": "--mass-g", "length_mm": "--length-in",
                             "balance_point_mm": "--balance-point-in", "mapping": "--mapping"}
 
 
-def profile_from_args(args: argparse.Namespace):
+def profile_from_args(args: argparse.Namespace, default_mass_g: float = 65.0):
     """Build the :class:`~app.physics.profile.EIProfile` of ``args.profile`` and the profile options.
 
     Used by every command that takes a PROFILE.csv (``analyze``, ``swing``): ``--mass-g``,
     ``--length-in``, ``--mapping`` and, where the command offers it, ``--balance-point-in``.
+    A file with a mass-per-length column is swung and analysed with that table; without
+    ``--mass-g`` (None) its mass is the table's over the length, otherwise the two must agree within
+    1 %.  Without a table, ``--mass-g`` None takes ``default_mass_g``.
 
     Raises
     ------
     ProfileArgsError
         With one line naming the option, or the file's row and column, and the reason.
     """
-    from app.physics.profile import ProfileError, profile_from_points
-    from app.physics.units import g_to_kg, in_to_m
+    from app.physics.profile import ProfileError, profile_from_points, table_mass_kg
+    from app.physics.units import g_per_in_to_kg_per_m, g_to_kg, in_to_m
 
     for option, value in (("--mass-g", args.mass_g), ("--length-in", args.length_in)):
-        if not math.isfinite(value) or value <= 0:
+        if value is not None and (not math.isfinite(value) or value <= 0):
             raise ProfileArgsError(f"{option}: must be a finite number > 0, got {value:g}")
     try:
-        positions, eis, rows = read_profile_csv(args.profile)
+        positions, eis, rows, mass_g_per_in = read_profile_csv(args.profile)
     except CsvInputError as exc:
         raise ProfileArgsError(f"{args.profile}: {exc}") from None
+    length_mm = in_to_m(args.length_in) * 1e3
+    rho = None if mass_g_per_in is None else [float(g_per_in_to_kg_per_m(v)) for v in mass_g_per_in]
+    if args.mass_g is not None:
+        mass_kg = g_to_kg(args.mass_g)
+    elif rho is not None:
+        mass_kg = table_mass_kg(positions, rho, length_mm)
+        if not mass_kg > 0:
+            raise ProfileArgsError(f"{args.profile}: the mass per length weighs nothing over the shaft")
+    else:
+        mass_kg = g_to_kg(default_mass_g)
     balance_point_in = getattr(args, "balance_point_in", None)
     try:
         return profile_from_points(
-            positions, eis, length_mm=in_to_m(args.length_in) * 1e3, mass_kg=g_to_kg(args.mass_g),
+            positions, eis, length_mm=length_mm, mass_kg=mass_kg,
             balance_point_mm=None if balance_point_in is None else in_to_m(balance_point_in) * 1e3,
-            mapping=args.mapping)
+            mapping=args.mapping, mass_position_mm=None if rho is None else positions, mass_per_length_kg_per_m=rho)
     except ProfileError as exc:
-        if exc.row is not None and exc.field in HEADER:
+        if exc.field in ("mass_position_mm", "mass_per_length_kg_per_m"):
+            where = "" if exc.row is None else f"row {rows[exc.row - 1]}, "
+            message = f"{args.profile}: {where}the mass-per-length column: {exc.reason}"
+        elif exc.row is not None and exc.field in HEADER:
             message = f"{args.profile}: row {rows[exc.row - 1]}, column {exc.field}: {exc.reason}"
         elif exc.field == "position_mm":
             message = f"{args.profile}: {exc.reason}"
@@ -132,7 +151,8 @@ def register(subparsers) -> None:
         "positions from the tip).",
     )
     p.add_argument("profile", metavar="PROFILE.csv", help="EI profile, header position_mm,ei_nm2")
-    p.add_argument("--mass-g", type=float, default=65.0, help="shaft mass in g (default 65)")
+    p.add_argument("--mass-g", type=float, default=None,
+                   help="shaft mass in g (default: the file's mass-per-length column over the length, else 65)")
     p.add_argument("--length-in", type=float, default=46.0, help="shaft length in inches (default 46)")
     p.add_argument("--balance-point-in", type=float, default=None,
                    help="shaft balance point from the tip, in (as the upload's balance_point_in; default: the "

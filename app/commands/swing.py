@@ -62,7 +62,8 @@ def register(subparsers) -> None:
     p.add_argument("--tempo-s", type=float, default=None, help="with --head-speed-mph: downswing time, s "
                                                                 "(default the tour's 0.267)")
     p.add_argument("--mass-g", type=float, default=None,
-                   help="shaft mass, g (default: the club's reference shaft, 65 for the driver)")
+                   help="shaft mass, g (default: the file's mass-per-length column over the length, else the "
+                        "club's reference shaft, 65 g for the driver)")
     p.add_argument("--length-in", type=float, default=None, help="shaft length, in (default: the club's length)")
     p.add_argument("--balance-point-in", type=float, default=None, help="shaft balance point from the tip, in")
     p.add_argument("--mapping", choices=("regions", "linear"), default="regions", help="EI between measurements")
@@ -99,9 +100,9 @@ def _profile(args, path: str, length_in: float | None, mass_g: float | None, opt
 
     ns = argparse.Namespace(profile=path, mapping=args.mapping, balance_point_in=args.balance_point_in,
                             length_in=length_in if length_in is not None else club_setup(args.club).length_mm / _MM_PER_IN,
-                            mass_g=mass_g if mass_g is not None else round(reference_shaft(args.club).mass_kg * 1e3, 1))
+                            mass_g=mass_g)
     try:
-        return profile_from_args(ns)
+        return profile_from_args(ns, default_mass_g=round(reference_shaft(args.club).mass_kg * 1e3, 1))
     except ProfileArgsError as exc:
         msg = str(exc)
         if option != "PROFILE.csv" and msg.startswith(path):

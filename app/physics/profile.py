@@ -159,6 +159,13 @@ def _mass_table(position_mm, values, length_mm: float, mass_kg: float):
     return pos, rho, moment / total * 1e3
 
 
+def table_mass_kg(position_mm, values, length_mm: float) -> float:
+    """Mass (kg) of a tabulated mass per length (kg/m at stations in mm from the tip) over a shaft of
+    ``length_mm``: piecewise linear, held beyond the end stations, as :class:`EIProfile` reads it."""
+    return _table_mass_and_moment(np.asarray(position_mm, dtype=float), np.asarray(values, dtype=float),
+                                  0.0, float(length_mm))[0]
+
+
 def check_mass_table(position_mm, values, *, length_mm: float, mass_kg: float, balance_point_mm: float | None = None):
     """Validate a tabulated mass per length against a shaft (the rules of :class:`EIProfile`).
 

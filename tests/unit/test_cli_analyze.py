@@ -124,7 +124,7 @@ def test_missing_file(capsys, tmp_path):
 def test_reader_accepts_bom_spaces_and_blank_lines(tmp_path):
     path = tmp_path / "b.csv"
     path.write_bytes("\ufeffposition_mm, ei_nm2\r\n125, 30\r\n\r\n175,35\r\n225,40\r\n".encode())
-    pos, ei, rows = read_profile_csv(str(path))
+    pos, ei, rows, _ = read_profile_csv(str(path))
     assert pos == [125, 175, 225] and ei == [30, 35, 40] and rows == [1, 3, 4]
     with pytest.raises(CsvInputError):
         read_profile_csv(str(tmp_path / "missing.csv"))
@@ -222,3 +222,40 @@ def test_a_37_5_in_iron_prints_zones_buckling_and_static_with_the_lengths_used(t
     assert data["standard"]["zones_mm"]["used"] == [787.0, 584.0, 381.0]
     assert [z["cantilever_mm"] for z in data["zonal"]] == [787.0, 584.0, 381.0]
     assert data["buckling"]["length_m"] == pytest.approx(0.9525)
+
+
+def _with_mass_column(tmp_path, rho_g_per_in, name="mass.csv"):
+    """The sample profile with a mass_g_per_in column (one value per row)."""
+    lines = SAMPLE.read_text().strip().splitlines()
+    rows = [f"{line},{rho:g}" for line, rho in zip(lines[1:], rho_g_per_in, strict=True)]
+    path = tmp_path / name
+    path.write_text("\n".join([lines[0] + ",mass_g_per_in", *rows]) + "\n")
+    return path
+
+
+def test_a_mass_column_is_the_profiles_mass_per_length(capsys, tmp_path):
+    """A file whose mass per length falls from butt to tip: analysed with that table, its mass is the
+    table's without --mass-g, and its readings differ from the uniform shaft of the same mass; the same
+    table through the physics gives the same cpm."""
+    from app.physics.labtests import zonal_frequencies
+    from app.physics.profile import profile_from_points, table_mass_kg
+    from app.physics.units import g_per_in_to_kg_per_m
+
+    positions, eis, *_ = read_profile_csv(str(SAMPLE))
+    rho = [round(1.0 + 0.8 * p / positions[-1], 4) for p in positions]  # g/in, heavier toward the butt
+    path = _with_mass_column(tmp_path, rho)
+    assert read_profile_csv(str(path))[3] == pytest.approx(rho)
+    code, out, err = run(capsys, path, "--json", "--length-in", "45")
+    assert code == 0, err
+    table = json.loads(out)
+    kg_per_m = [float(g_per_in_to_kg_per_m(r)) for r in rho]
+    mass_kg = table_mass_kg(positions, kg_per_m, 45 * 25.4)
+    expected = zonal_frequencies(profile_from_points(positions, eis, length_mm=45 * 25.4, mass_kg=mass_kg,
+                                                     mass_position_mm=positions, mass_per_length_kg_per_m=kg_per_m))
+    assert [z["cpm"] for z in table["zonal"]] == pytest.approx([z.cpm for z in expected], rel=1e-9)
+    _, out, _ = run(capsys, SAMPLE, "--json", "--length-in", "45", "--mass-g", f"{mass_kg * 1e3:.6f}")
+    uniform = json.loads(out)
+    assert abs(table["zonal"][0]["cpm"] - uniform["zonal"][0]["cpm"]) > 0.5
+    # A --mass-g the table does not weigh is refused, naming the column.
+    code, _, err = run(capsys, path, "--length-in", "45", "--mass-g", f"{1.2 * mass_kg * 1e3:.1f}")
+    assert code != 0 and "mass-per-length column" in err and err.count("\n") == 1
