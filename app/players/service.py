@@ -7,6 +7,7 @@ the same answer as a missing one.  Physics errors become :class:`InputError` nam
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 from sqlalchemy import func, select
@@ -416,12 +417,23 @@ def built_profile(profile: EIProfile, length_in: float, own_in: float | None, le
                      "length_difference_in": None if own_in is None else swung_in - own_in}
 
 
+def _with_own_shaft(session: Session, fit: PlayerFit, golfer):
+    """The fit's golfer with its own shaft, read from the library for a fit stored before golfers
+    carried it (so a candidate of another length is swung with the drive re-aimed for it)."""
+    if golfer.own_shaft is not None or fit.shaft_id is None or fit.measurement_id is None:
+        return golfer
+    shaft, measurement = session.get(Shaft, fit.shaft_id), session.get(MeasurementSet, fit.measurement_id)
+    if shaft is None or measurement is None:
+        return golfer
+    return replace(golfer, own_shaft=profile_of(shaft, measurement))
+
+
 def predict_candidates(session: Session, lab_id: int, fit: PlayerFit, pairs: list[tuple[int, int]],
                        check: Any = None, *, length: str = "own") -> list[dict[str, Any]]:
     """Swing each ``(shaft_id, measurement_id)`` with the fit's drive, built to ``length``
     (:func:`built_profile`); a shaft the chain cannot swing is kept with its ``error``.  ``check()``
     is called between shafts (job cancellation)."""
-    golfer = chain.golfer_from_dict(fit.golfer)
+    golfer = _with_own_shaft(session, fit, chain.golfer_from_dict(fit.golfer))
     own_in = own_length_in(session, fit)
     hand = (fit.target or {}).get("handedness", "right")
     out = []

@@ -1,8 +1,8 @@
 """A rack of shafts of different lengths (issue 16, session 6): by default every candidate longer than
 the player's own shaft is cut at the butt to the own length before it is swung, as a clubmaker builds
-it; ``length: "as_measured"`` swings it at its library length, and the length left against the own
-shaft widens the resolution of every difference (the model's length response is not validated:
-docs/notes/issue-16.md, "Length")."""
+it; ``length: "as_measured"`` swings it at its library length, with the drive re-aimed for that length
+(session 8), and the length left against the own shaft widens the resolution of every difference
+(docs/notes/issue-16.md, "Length")."""
 
 from __future__ import annotations
 
@@ -90,3 +90,31 @@ def test_longer_shafts_are_cut_to_the_players_length_and_length_differences_wide
     r = api_client.post(f"/api/v1/players/{fit['player_id']}/fits/{fit['id']}/rank", headers=h,
                         json={"filter": {"shaft_ids": [own]}, "length": "cut"})
     assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "length"]
+
+
+def test_a_fit_stored_without_its_own_shaft_reads_it_from_the_library(api_client, lab_key):
+    """Fits stored before golfers carried their own shaft: the ranking reads it from the fit's shaft and
+    measurement, so the uncut candidate is swung with the drive re-aimed for its length."""
+    from app.core.db import session_scope
+    from app.players.models import PlayerFit
+
+    h = lab_key.headers
+    manifest = json.loads((EXAMPLES / "reference_shafts.json").read_text())["shafts"]["driver"]
+    length, mass = manifest["length_in"], manifest["mass_g"]
+    own = _driver_shaft(api_client, h, "own", length, mass)
+    raw = _driver_shaft(api_client, h, "raw", length + 1.0, mass * (length + 1.0) / length)
+    p = api_client.post("/api/v1/players", headers=h, json={"name": "Old fit", "club": "driver", "shaft_id": own})
+    s = api_client.post(f"/api/v1/players/{p.json()['id']}/sessions/averages", headers=h,
+                        json={"club": "driver", "shaft_id": own,
+                              "averages": {"club_speed_mph": 105, "attack_deg": -1.0, "ball_speed_mph": 153,
+                                           "launch_deg": 11.5, "spin_rpm": 2700}})
+    fit = api_client.post(f"/api/v1/players/{p.json()['id']}/sessions/{s.json()['id']}/fit", headers=h,
+                          json={}).json()
+    assert fit["golfer"]["own_shaft"]["length_mm"] == pytest.approx(length * 25.4)
+    with session_scope() as db:
+        row = db.get(PlayerFit, fit["id"])
+        row.golfer = {k: v for k, v in row.golfer.items() if k != "own_shaft"}
+    measured = _rank(api_client, h, fit, [own, raw], length="as_measured")
+    assert measured[raw]["prediction"]["length_re_aimed"] is True
+    assert measured[own]["prediction"]["length_re_aimed"] is None
+    assert any("re-aimed for this length" in w for w in measured[raw]["prediction"]["warnings"])
