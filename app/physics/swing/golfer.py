@@ -39,8 +39,10 @@ with it the fitted presets swing softer shafts to more dynamic loft, as publishe
 
 from __future__ import annotations
 
+import copy
 import json
 import math
+import threading
 from dataclasses import dataclass, field, fields, replace
 from functools import lru_cache
 from pathlib import Path
@@ -672,6 +674,7 @@ _AIM_KNOBS = tuple(k for k in _KNOBS if k[0] in ("ball_forward_mm", "wrist_hold_
 LENGTH_ADAPT_MM = 0.5
 _ADAPTED: dict[str, tuple[RobotSwing, dict]] = {}
 _ADAPTED_MAX = 64
+_ADAPTED_LOCK = threading.Lock()
 
 
 def _aim_values(golfer: Golfer) -> dict[str, float]:
@@ -718,11 +721,15 @@ def length_adapted_drive(golfer: Golfer, length_mm: float, options: ShotOptions)
                       gj_nm2=base.gj_nm2)
     key = json.dumps([golfer.club, golfer.drive.to_dict(), golfer.target.to_dict(), _aim_values(golfer),
                       own.to_dict(), round(float(length_mm), 3), repr(options)], sort_keys=True, default=str)
-    if key not in _ADAPTED:
-        if len(_ADAPTED) >= _ADAPTED_MAX:
-            _ADAPTED.pop(next(iter(_ADAPTED)))
-        _ADAPTED[key] = _reaim(golfer, own.built_to_length(length_mm), options)
-    return _ADAPTED[key]
+    with _ADAPTED_LOCK:
+        hit = _ADAPTED.get(key)
+    if hit is None:  # computed outside the lock: two threads may both compute it, with the same result
+        hit = _reaim(golfer, own.built_to_length(length_mm), options)
+        with _ADAPTED_LOCK:
+            if len(_ADAPTED) >= _ADAPTED_MAX:
+                _ADAPTED.pop(next(iter(_ADAPTED)))
+            _ADAPTED[key] = hit
+    return hit[0], copy.deepcopy(hit[1])  # the caller's report may be changed; the cached one not
 
 
 def _reaim(golfer: Golfer, built: EIProfile, options: ShotOptions) -> tuple[RobotSwing, dict]:
