@@ -28,6 +28,7 @@ import os
 
 from app.commands._common import add_units_argument, fail, length, print_json, speed
 from app.commands.flight import add_air_arguments, air_from_args, flight_summary
+from app.physics.swing.warning_text import texts as warning_texts
 
 OPTION_OF_FIELD = {
     "head_speed_mph": "--head-speed-mph", "tempo_s": "--tempo-s", "n_modes": "--n-modes",
@@ -229,5 +230,5 @@ def summary(d: dict, units: str = "imperial") -> str:
         f"axis {la['spin_axis_deg']:+.1f} deg",
         "flight: " + flight_summary(d["flight"], units),
     ]
-    lines += [f"warning: {w}" for w in g.get("warnings", [])]
+    lines += [f"warning: {w}" for w in warning_texts(g, units)]
     return "\n".join(lines)

@@ -259,7 +259,9 @@ def predict(profile: EIProfile, golfer, club: str) -> dict[str, Any]:
     - ``per_mph_head_speed``, ``per_deg_loft``: ball speed, launch, spin and carry per mph of head
       speed (+-0.5 mph) and per degree of dynamic loft (+-0.5 deg), which carry the delivery's
       resolution to the launch and flight (:func:`app.players.ranking.differences`);
-    - ``warnings``: :func:`app.physics.swing.golfer.swing_golfer`'s, for this shaft;
+    - ``warnings``: :func:`app.physics.swing.golfer.swing_golfer`'s, for this shaft (text, lengths in
+      inches), and ``warning_details``: the same as templates with SI values
+      (:mod:`app.physics.swing.warning_text`);
     - ``length_re_aimed``: None at the fit's own length; True when the drive was re-aimed for this
       shaft's length, False when no re-aim was found (swung as fitted).
     """
@@ -295,6 +297,8 @@ def predict(profile: EIProfile, golfer, club: str) -> dict[str, Any]:
                         "per_deg_loft": {q: loft[q] for q in LAUNCH_OUTPUTS}},
         # The swing's own warnings (another length than the fit's shaft, a face far from the ball).
         "warnings": list(shot.golfer.get("warnings", [])),
+        # The same warnings as templates with SI values, for a page in either unit system.
+        "warning_details": list(shot.golfer.get("warning_details", [])),
         # None: the fit's own length; True / False: the drive was / could not be re-aimed for this length.
         "length_re_aimed": None if adaptation is None else bool(adaptation["re_aimed"]),
     }

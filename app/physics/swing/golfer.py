@@ -56,6 +56,7 @@ from app.physics.impact import ClubHead
 from app.physics.profile import EIProfile, ProfileError
 from app.physics.swing.robot import RobotSwing, SwingInputError, run_swing
 from app.physics.swing.shot import MAX_BALL_MISS_MM, ShotOptions, ShotResult, club_for, simulate_shot
+from app.physics.swing.warning_text import literal, render, value, warning
 
 GOLFERS_PATH = Path(__file__).resolve().parents[1] / "data" / "golfers.json"
 EXAMPLES_DIR = Path(__file__).resolve().parents[3] / "examples"
@@ -648,13 +649,10 @@ def swing_golfer(profile: EIProfile, golfer: Golfer, *, club: str | None = None,
     own_mm = (golfer.fit or {}).get("shaft", {}).get("head_height_at_ball_mm")
     height_mm = shot.swing_impact.head_height_at_ball_mm
     if own_mm is not None and abs(height_mm - own_mm) > CONTACT_HEIGHT_WARNING_MM:
-        checks["warnings"].append(f"the face centre passes the ball {abs(height_mm - own_mm):.0f} mm "
-                                  f"{'higher' if height_mm > own_mm else 'lower'} than with the shaft the golfer "
-                                  "was fitted on; the impact is computed at the club's strike point, as if the "
-                                  "golfer had adjusted to the ball")
+        _add_warning(checks, contact_height_warning(height_mm, own_mm))
     outside = calibration_warning(club)
     if outside is not None:
-        checks["warnings"].append(outside)
+        _add_warning(checks, warning("calibration", literal(outside)))
     shot.golfer = {**golfer.to_dict(), "swung_club": club, "delivery": got, "delivery_change": change, **checks}
     return shot
 
@@ -795,13 +793,24 @@ def calibration_warning(club: str) -> str | None:
 CONTACT_HEIGHT_WARNING_MM = 10.0
 
 
+def contact_height_warning(height_mm: float, own_mm: float) -> dict:
+    """The warning (:mod:`app.physics.swing.warning_text`) for a face centre passing the ball at
+    ``height_mm`` above its centre where the fit's own shaft passed it at ``own_mm`` (both mm)."""
+    return warning("contact_height", f"the face centre passes the ball {{height_difference}} "
+                                     f"{'higher' if height_mm > own_mm else 'lower'} than with the shaft the golfer "
+                                     "was fitted on; the impact is computed at the club's strike point, as if the "
+                                     "golfer had adjusted to the ball",
+                   height_difference=value(abs(height_mm - own_mm) * 1e-3, "deflection"))
+
+
 # A build this much longer or shorter than the shaft the drive was fitted on gets a warning (in).
 LENGTH_WARNING_IN = 0.25
 
 
 def length_check(profile: EIProfile, golfer: Golfer, adaptation: dict | None = None) -> dict:
     """``length_difference_in`` (this shaft minus the one the golfer's drive was fitted on, None if the
-    fit does not say) and ``warnings``.
+    fit does not say), ``warnings`` (text, lengths in inches) and ``warning_details`` (the same warnings as
+    templates with SI values, :mod:`app.physics.swing.warning_text`).
 
     Beyond :data:`LENGTH_WARNING_IN` the warning says what the model did with the length
     (``adaptation``, from :func:`length_adapted_drive`): the drive re-aimed on the own shaft built to
@@ -812,25 +821,37 @@ def length_check(profile: EIProfile, golfer: Golfer, adaptation: dict | None = N
     fitted_in = (golfer.fit or {}).get("shaft", {}).get("length_in")
     if golfer.own_shaft is not None:
         fitted_in = golfer.own_shaft.length_mm / units.MM_PER_IN
+    checks = {"length_difference_in": None, "warnings": [], "warning_details": []}
     if fitted_in is None:
-        return {"length_difference_in": None, "warnings": []}
+        return checks
     diff_in = profile.length_mm / units.MM_PER_IN - float(fitted_in)
-    warnings = []
+    checks["length_difference_in"] = diff_in
     if abs(diff_in) > LENGTH_WARNING_IN:
-        than = (f"this shaft is {abs(diff_in):.2f} in {'longer' if diff_in > 0 else 'shorter'} than the "
-                f"{float(fitted_in):.2f} in shaft the golfer's drive was fitted on: ")
+        than = (f"this shaft is {{length_difference}} {'longer' if diff_in > 0 else 'shorter'} than the "
+                "{own_length} shaft the golfer's drive was fitted on: ")
+        lengths = {"length_difference": value(abs(diff_in) * units.M_PER_IN, "length"),
+                   "own_length": value(float(fitted_in) * units.M_PER_IN, "length")}
         if adaptation is not None and adaptation["re_aimed"]:
-            warnings.append(than + "the drive is re-aimed for this length (same effort; the golfer's own shaft "
-                            "built to it keeps attack, loft, path and face to path), as golfers did with drivers "
-                            "4 in apart (Kenny et al. 2008); head speed follows the length, and the length "
-                            "response is checked on drivers only")
+            _add_warning(checks, warning(
+                "length_re_aimed", than + "the drive is re-aimed for this length (same effort; the golfer's own "
+                "shaft built to it keeps attack, loft, path and face to path), as golfers did with drivers "
+                "4 in apart (Kenny et al. 2008); head speed follows the length, and the length "
+                "response is checked on drivers only", **lengths))
         else:
             why = ("this golfer was stored without its own shaft" if adaptation is None
                    else f"no re-aim was found: {adaptation['reason']}")
-            warnings.append(than + "the same timed drive changes loft and face by 1-2.4 deg per inch, which a "
-                            f"golfer would correct (not validated; {why}); fit the golfer with a shaft of this "
-                            "length for this comparison")
-    return {"length_difference_in": diff_in, "warnings": warnings}
+            _add_warning(checks, warning(
+                "length_as_fitted", than + "the same timed drive changes loft and face by 1-2.4 deg per inch, "
+                f"which a golfer would correct (not validated; {literal(why)}); fit the golfer with a shaft of "
+                "this length for this comparison", **lengths))
+    return checks
+
+
+def _add_warning(checks: dict, detail: dict) -> None:
+    """Append a warning to ``checks``: its text in fitters' units to ``warnings`` and the template with SI
+    values (:mod:`app.physics.swing.warning_text`) to ``warning_details``, so the two stay in step."""
+    checks["warnings"].append(render(detail))
+    checks["warning_details"].append(detail)
 
 
 # ---- presets ------------------------------------------------------------------------------------

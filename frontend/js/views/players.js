@@ -13,6 +13,7 @@ import { jobs as jobsApi, request, shafts as shaftsApi } from "../api.js";
 import { PALETTE, modelProfile, plot } from "../charts.js";
 import { errorPanel, h, hashQuery, loading, replaceChildren, setHashQuery } from "../dom.js";
 import { fmt, fromApi, show, toSI, unit, M_PER_IN } from "../units.js";
+import { warningTexts } from "../warnings.js";
 
 const CLUBS = ["driver", "3-wood", "5-wood", "hybrid", "3-iron", "4-iron", "5-iron", "6-iron", "7-iron", "8-iron",
   "9-iron", "pw"];
@@ -301,7 +302,7 @@ function rankRows(result, noteNumber) {
     h("tbody", {}, result.candidates.map((c) => {
       if (!c.prediction) return h("tr", { class: "row-error" }, h("td", {}, "—"), h("td", {}, c.name ?? c.shaft_id), h("td", { colspan: 9 }, c.error));
       const d = c.differences ?? {};
-      const marks = (c.prediction.warnings ?? []).map(noteNumber);
+      const marks = warningTexts(c.prediction).map(noteNumber);
       const note = [c.own ? "current shaft" : null, lengthNote(c), c.tied ? `tied: the model cannot order it against ${c.tied_with.length} other${c.tied_with.length > 1 ? "s" : ""}` : null,
         c.in_window === false ? "outside the window" : null,
         marks.length ? `see model note${marks.length > 1 ? "s" : ""} ${marks.join(", ")} below` : null].filter(Boolean).join("; ");

@@ -9,6 +9,7 @@ import { shafts as shaftsApi, simulations } from "../api.js";
 import { PALETTE, plot } from "../charts.js";
 import { errorPanel, h, hashQuery, loading, replaceChildren } from "../dom.js";
 import { axisTitle, fmt, fromApi, show, toSI, unit } from "../units.js";
+import { warningTexts } from "../warnings.js";
 
 // The swing's settings as POST /api/v1/simulations/swing takes them (app/simulations/schemas.py):
 // a golfer (a preset of GET /api/v1/simulations/golfers, or "custom": the tour delivery of the club
@@ -367,7 +368,7 @@ export function render(container) {
       const runs = [];
       for (const shaft of chosen) runs.push({ shaft, result: await swingShaft(shaft, body, torqueDeg) });
       // The model's own warnings (a shaft of another length than the golfer's fit, ...), per shaft.
-      const warnings = runs.flatMap(({ shaft, result }) => (result.golfer?.warnings ?? []).map((w) => `${shaft.name}: ${w}`));
+      const warnings = runs.flatMap(({ shaft, result }) => warningTexts(result.golfer).map((w) => `${shaft.name}: ${w}`));
       replaceChildren(results,
         warnings.length ? h("div", { class: "notice caution", id: "swing-warnings" }, warnings.map((w) => h("p", {}, w))) : null,
         h("div", { class: "grid-2" },
