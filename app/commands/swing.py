@@ -56,7 +56,8 @@ def register(subparsers) -> None:
     who.add_argument("--fit-delivery", metavar="DELIVERY.json", help="fit a golfer to this measured delivery")
     p.add_argument("--fit-shaft", metavar="OWN.csv", help="the shaft the delivery was measured with (with --fit-delivery)")
     p.add_argument("--fit-length-in", type=float, default=None, help="its length, in (default: the club's)")
-    p.add_argument("--fit-mass-g", type=float, default=None, help="its mass, g (default: as --mass-g)")
+    p.add_argument("--fit-mass-g", type=float, default=None, help="its mass, g (default: OWN.csv's mass-per-length "
+                                                                      "column, else as --mass-g)")
     p.add_argument("--save-golfer", metavar="FILE.json", help="write the golfer used (fitted or preset) to a file")
     p.add_argument("--club", choices=CLUB_NAMES, default=None,
                    help="the club (head, length, strike); default: a golfer file's own club, else the driver")
@@ -95,7 +96,10 @@ class _ArgError(ValueError):
     pass
 
 
-def _profile(args, path: str, length_in: float | None, mass_g: float | None, option: str):
+def _profile(args, path: str, length_in: float | None, mass_g: float | None, option: str,
+             default_mass_g: float | None = None):
+    """The profile of ``path``: ``mass_g`` if given, else its mass-per-length column's weight, else
+    ``default_mass_g``, else the club's reference shaft's mass."""
     from app.commands.analyze import ProfileArgsError, profile_from_args
     from app.physics.swing.golfer import club_setup, reference_shaft
 
@@ -103,7 +107,8 @@ def _profile(args, path: str, length_in: float | None, mass_g: float | None, opt
                             length_in=length_in if length_in is not None else club_setup(args.club).length_mm / _MM_PER_IN,
                             mass_g=mass_g)
     try:
-        return profile_from_args(ns, default_mass_g=round(reference_shaft(args.club).mass_kg * 1e3, 1))
+        return profile_from_args(ns, default_mass_g=default_mass_g if default_mass_g is not None
+                                 else round(reference_shaft(args.club).mass_kg * 1e3, 1))
     except ProfileArgsError as exc:
         msg = str(exc)
         if option != "PROFILE.csv" and msg.startswith(path):
@@ -147,8 +152,8 @@ def _golfer(args, options):
             target = DeliveryTarget.from_dict(d)
         except SwingInputError as exc:
             raise _ArgError(f"--fit-delivery: {args.fit_delivery}: {exc.field}: {exc.reason}") from None
-        own = _profile(args, args.fit_shaft, args.fit_length_in, args.fit_mass_g if args.fit_mass_g is not None
-                       else args.mass_g, "--fit-shaft")
+        own = _profile(args, args.fit_shaft, args.fit_length_in, args.fit_mass_g, "--fit-shaft",
+                       default_mass_g=args.mass_g)
         try:
             return fit_golfer(target, own, args.club, options=options, shaft_label=args.fit_shaft)
         except SwingInputError as exc:
@@ -193,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
     except PhysicsInputError as exc:
         return fail(f"{OPTION_OF_FIELD.get(exc.field, exc.field)}: {exc.reason}")
     d = shot.to_dict(include_history=args.history, include_trajectory=args.trajectory)
-    d["swing"] = golfer.drive.to_dict()
+    d["swing"] = d["golfer"]["swung_drive"]  # the drive behind these numbers (re-aimed at another length)
     d["club"] = args.club
     if args.save_golfer:
         try:

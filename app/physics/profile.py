@@ -153,7 +153,8 @@ def _mass_table(position_mm, values, length_mm: float, mass_kg: float):
         raise ProfileError("mass_per_length_kg_per_m",
                            f"integrates to {total * 1e3:.1f} g over the shaft, but its mass is {mass_kg * 1e3:.1f} g "
                            f"(they must agree within {MASS_TABLE_TOLERANCE:.0%})")
-    rho = rho * (mass_kg / total)
+    if abs(total - mass_kg) > 1e-12 * mass_kg:  # an already scaled table (a round trip) is kept to the bit
+        rho = rho * (mass_kg / total)
     pos.setflags(write=False)
     rho.setflags(write=False)
     return pos, rho, moment / total * 1e3

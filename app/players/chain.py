@@ -1,6 +1,7 @@
 """The player-fitting side of the swing-to-flight chain (issue 17): a session's delivery as a
 golfer's target, the golfer fitted on the player's own shaft, every other shaft swung with the
-same drive, and the launch that maximises carry for the player's ball speed.
+same drive (re-aimed for a shaft of another length), and the launch that maximises carry for the
+player's ball speed.
 
 Pure: imports physics only (``app.physics.swing.golfer`` and the impact and flight models).
 """
@@ -18,7 +19,7 @@ from app.physics.flight import BALL_DIAMETER_M, Launch, simulate_flight
 from app.physics.impact import Delivery, dynamic_loft_for_launch, simulate_impact
 from app.physics.profile import EIProfile
 from app.physics.tour_averages import tour_rows
-from app.physics.units import m_to_yd, mph_to_mps, rad_s_to_rpm, rpm_to_rad_s
+from app.physics.units import MM_PER_IN, m_to_yd, mph_to_mps, rad_s_to_rpm, rpm_to_rad_s
 
 # Quantities of the fitted delivery, with the session mean they are fitted to.
 DELIVERY_FIELDS = {"head_speed_mph": "club_speed_mph", "attack_deg": "attack_deg",
@@ -263,14 +264,14 @@ def predict(profile: EIProfile, golfer, club: str) -> dict[str, Any]:
       inches), and ``warning_details``: the same as templates with SI values
       (:mod:`app.physics.swing.warning_text`);
     - ``length_re_aimed``: None at the fit's own length; True when the drive was re-aimed for this
-      shaft's length, False when no re-aim was found (swung as fitted).
+      shaft's length, False when it was swung as fitted at another length (no re-aim found, or a golfer
+      without its own shaft).
     """
     from app.physics.swing.golfer import swing_golfer
 
     shot = swing_golfer(profile, golfer, club=club)
     d = shot.to_dict(include_history=False, include_trajectory=False)
     imp, launch, flight = d["impact"], d["launch"], d["flight"]
-    adaptation = shot.golfer.get("length_adaptation")
     head = club_spec(club).head
     base = shot.delivery
 
@@ -299,9 +300,23 @@ def predict(profile: EIProfile, golfer, club: str) -> dict[str, Any]:
         "warnings": list(shot.golfer.get("warnings", [])),
         # The same warnings as templates with SI values, for a page in either unit system.
         "warning_details": list(shot.golfer.get("warning_details", [])),
-        # None: the fit's own length; True / False: the drive was / could not be re-aimed for this length.
-        "length_re_aimed": None if adaptation is None else bool(adaptation["re_aimed"]),
+        "length_re_aimed": _length_re_aimed(shot.golfer),
     }
+
+
+def _length_re_aimed(golfer_result: dict[str, Any]) -> bool | None:
+    """None at the fit's own length (or when the fit does not say its length); True when the drive was
+    re-aimed for this shaft's length; False when it was swung as fitted at another length (no re-aim
+    found, or a golfer without its own shaft)."""
+    from app.physics.swing.golfer import LENGTH_ADAPT_MM
+
+    adaptation = golfer_result.get("length_adaptation")
+    if adaptation is not None:
+        return bool(adaptation["re_aimed"])
+    diff_in = golfer_result.get("length_difference_in")
+    if diff_in is None or abs(diff_in) * MM_PER_IN <= LENGTH_ADAPT_MM:
+        return None
+    return False
 
 
 # --- optimal launch --------------------------------------------------------------------------

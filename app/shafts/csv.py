@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -194,7 +195,11 @@ def _number(cell: str, separator: str, row: int, column: str) -> float:
     if separator == ";" and _DECIMAL_COMMA.fullmatch(text):
         text = text.replace(",", ".")
     if _NUMBER.fullmatch(text):
-        return float(text)
+        value = float(text)
+        if math.isfinite(value):
+            return value
+        # "1e400" is written as a number but overflows to inf.
+        raise InputError(FILE_LOC, f"{text[:40]!r} is not a finite number", row=row, column=column)
     if text.lower() in _NON_FINITE:
         raise InputError(FILE_LOC, f"{text!r} is not a finite number", row=row, column=column)
     if not text:

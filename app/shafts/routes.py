@@ -360,7 +360,12 @@ _MEASUREMENT_BODY = {
             "application/json": {"schema": MeasurementIn.model_json_schema(ref_template="#/components/schemas/{model}")},
             "multipart/form-data": {"schema": {
                 "type": "object", "required": ["file"],
-                "properties": {"file": {"type": "string", "format": "binary"},
+                "properties": {"file": {"type": "string", "format": "binary",
+                                        "description": "EI CSV (position_mm|position_in|position_m, ei_nm2|"
+                                                       "ei_lbf_in2). An optional mass column (mass_g_per_in, "
+                                                       "mass_g_per_mm, mass_kg_per_m) must be the shaft's stored "
+                                                       "mass_profile at these positions: a measurement set does "
+                                                       "not change it (PATCH mass_profile does)"},
                                "external_id": {"type": "string"}, "measured_at": {"type": "string"},
                                "source": {"type": "string"},
                                "measured_frequencies": {

@@ -171,17 +171,22 @@ def file_mass_profile(meta: ShaftFields, parsed: ParsedCsv) -> ShaftFields:
                          column=parsed.column_for(str(field))) from None
 
 
-def mass_at_points(mass_profile: Sequence[Any] | None, position_mm: Sequence[float]) -> list[float] | None:
+def mass_at_points(mass_profile: Sequence[Any] | None, position_mm: Sequence[float], *,
+                   tol_mm: float = 1e-6) -> list[float] | None:
     """The table's mass per length (g/in) at ``position_mm`` when its stations are those points
-    (within 1e-6 mm, the float noise of in <-> mm), else None: a table elsewhere is not forced onto
-    the points (the JSON export carries it whole)."""
+    (within ``tol_mm``: by default 1e-6 mm, the float noise of in <-> mm), else None: a table elsewhere
+    is not forced onto the points (the JSON export carries it whole)."""
     if not mass_profile or len(mass_profile) != len(position_mm):
         return None
     table = [dict(p) if isinstance(p, dict) else p.model_dump() for p in mass_profile]
-    if all(math.isclose(t["position_in"] * MM_PER_IN, float(p), rel_tol=0.0, abs_tol=1e-6)
+    if all(math.isclose(t["position_in"] * MM_PER_IN, float(p), rel_tol=0.0, abs_tol=tol_mm)
            for t, p in zip(table, position_mm, strict=True)):
         return [float(t["mass_g_per_in"]) for t in table]
     return None
+
+
+# Half the CSV export's 0.01 mm position step, and float noise.
+EXPORT_POSITION_TOLERANCE_MM = 0.0051
 
 
 def _check_file_mass(shaft: Shaft, parsed: ParsedCsv) -> None:
@@ -193,10 +198,17 @@ def _check_file_mass(shaft: Shaft, parsed: ParsedCsv) -> None:
           "the column out"
     if not shaft.mass_profile:
         raise InputError(FILE_LOC, f"this shaft has no mass_profile; {fix}", row=0, column=column)
-    stored = mass_at_points(shaft.mass_profile, parsed.position_mm)
+    # The CSV export rounds positions to 0.01 mm: its own file, posted back, matches within half a step.
+    stored = mass_at_points(shaft.mass_profile, parsed.position_mm, tol_mm=EXPORT_POSITION_TOLERANCE_MM)
     if stored is None:
-        raise InputError(FILE_LOC, f"the shaft's mass_profile has {len(shaft.mass_profile)} stations, not this "
-                                   f"file's positions; {fix}", row=0, column=column)
+        stations = [float(p["position_in"]) * MM_PER_IN for p in shaft.mass_profile]
+        if len(stations) != len(parsed.position_mm):
+            why = f"has {len(stations)} stations, this file {len(parsed.position_mm)} rows"
+        else:
+            far = max(range(len(stations)), key=lambda i: abs(stations[i] - parsed.position_mm[i]))
+            why = (f"has a station at {stations[far]:.3f} mm where this file's row {parsed.rows[far]} is at "
+                   f"{parsed.position_mm[far]:.3f} mm")
+        raise InputError(FILE_LOC, f"the shaft's mass_profile {why}; {fix}", row=0, column=column)
     for row, want, got in zip(parsed.rows, stored, parsed.mass_g_per_in, strict=True):
         if not math.isclose(want, got, rel_tol=1e-9, abs_tol=1e-12):
             raise InputError(FILE_LOC, f"{got:g} g/in, but the shaft's mass_profile has {want:g} g/in here; {fix}",

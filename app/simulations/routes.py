@@ -33,7 +33,7 @@ def impact(body: ImpactIn, principal: ReadPrincipal) -> dict[str, Any]:
 
 
 @router.post("/api/v1/simulations/swing", response_model=dict[str, Any],
-             summary="A golfer's swing with a shaft (the same drive for every shaft), impact and flight")
+             summary="A golfer's swing with a shaft (one drive for every shaft of a length), impact and flight")
 def swing(body: SwingIn, session: SessionDep, principal: ReadPrincipal) -> dict[str, Any]:
     return service.swing(session, principal.lab_id, body)
 

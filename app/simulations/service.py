@@ -2,7 +2,8 @@
 
 A swing is a golfer's (``app.physics.swing.golfer``): a preset, a fitted golfer object, or the tour
 delivery at a head speed fitted on the club's reference shaft.  The drive is never re-tuned to the
-shaft being swung.
+shaft being swung; a shaft of another length than the golfer's own swings the drive re-aimed for that
+length (``golfer.length_adapted_drive``), the same for every shaft of it.
 
 Physics input errors (``FlightInputError``, ``ImpactInputError``, ``SwingInputError``,
 ``ProfileError``) become :class:`InputError` 422s naming the body field.
@@ -162,7 +163,7 @@ def _golfer(body: SwingIn, options):
 
 
 def swing(session: Session, lab_id: int, body: SwingIn) -> dict:
-    """Swing the shaft with the golfer's drive (unchanged), impact, fly.
+    """Swing the shaft with the golfer's drive (re-aimed only for another length), impact, fly.
 
     ``flight.trajectory`` (yd, s; the flight route's shape) only with ``include_trajectory``.
     """
@@ -177,7 +178,7 @@ def swing(session: Session, lab_id: int, body: SwingIn) -> dict:
         raise InputError(_loc(exc.field), exc.reason) from None
     # The trajectory is of the same flight as the numbers, so its last point is the carry.
     d = shot.to_dict(include_history=body.include_history, include_trajectory=body.include_trajectory)
-    d["swing"] = golfer.drive.to_dict()
+    d["swing"] = d["golfer"]["swung_drive"]  # the drive behind these numbers (re-aimed at another length)
     d["club"] = body.club
     d["head"] = golfers.club_setup(body.club).head.name
     d["shaft_id"] = body.shaft_id

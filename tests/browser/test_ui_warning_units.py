@@ -82,7 +82,8 @@ def test_the_ranked_tables_model_notes_follow_the_units(page, live_server, scree
     assert f"{LONGER_SI}: the drive is re-aimed" in notes
     assert " in longer" not in notes and "45.00 in" not in notes
     long_row = page.locator("#rank-table tbody tr", has_text="Warning units long").inner_text()
-    assert "mm longer than your shaft" in long_row and "see model note 1 below" in long_row
+    # The row note in the same decimals as the model note (it read "25.40 mm" before).
+    assert "25.4 mm longer than your shaft" in long_row and "see model note 1 below" in long_row
     page.locator("#rank-panel").screenshot(path=str(screenshots_dir / "warning-units-ranked-si.png"))
 
     # A ranking stored before the details existed (a job's result in the database) shows its text.

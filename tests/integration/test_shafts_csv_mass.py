@@ -216,3 +216,27 @@ def test_a_measurement_file_with_another_table_is_refused_and_stores_nothing(api
     assert "has no mass_profile" in detail["msg"]
     assert lab_row_counts(lab_key.lab_id) == before
     assert api_client.get(f"{API}/{plain['id']}", headers=lab_key.headers).json()["mass_profile"] is None
+
+
+def test_the_export_of_an_inch_file_posts_back_to_its_own_shaft(api_client, lab_key):
+    """A position_in file's stations are off the export's 0.01 mm grid (4.92 in = 124.968 mm, exported as
+    124.97): its export, posted back as a measurement set of the same shaft, still matches the table."""
+    lines = ["position_in,ei_nm2,mass_g_per_in"]
+    lines += [f"{p / MM_PER_IN!r},{e:g},{m!r}" for p, e, m in zip([p + 0.0437 for p in STANDARD_POSITIONS_MM],
+                                                                   EI_NM2, MASS_G_PER_IN, strict=True)]
+    first = upload(api_client, lab_key, "\n".join(lines) + "\n")
+    assert first.status_code == 201, first.text
+    sid = first.json()["id"]
+    text = api_client.get(f"{API}/{sid}/export?format=csv", headers=lab_key.headers).text
+    assert text.splitlines()[0] == "position_mm,ei_nm2,mass_g_per_in"
+    r = api_client.post(f"{API}/{sid}/measurements", headers=lab_key.headers,
+                        files={"file": ("export.csv", text, "text/csv")})
+    assert r.status_code == 201, r.text
+    # A file 0.1 mm off the table's stations is another table: refused, saying where.
+    shifted = "\n".join([text.splitlines()[0]] + [
+        f"{float(p) + (0.1 if i == 4 else 0.0)!r},{e},{m}"
+        for i, (p, e, m) in enumerate(line.split(",") for line in text.strip().splitlines()[1:])]) + "\n"
+    r = api_client.post(f"{API}/{sid}/measurements", headers=lab_key.headers,
+                        files={"file": ("shifted.csv", shifted, "text/csv")})
+    detail = only_error(r)
+    assert "where this file's row 5 is at" in detail["msg"], detail

@@ -275,3 +275,14 @@ def test_round_trip_through_writer_with_the_mass_column():
     parsed = parse(text)
     assert (parsed.position_mm, parsed.ei_nm2, parsed.mass_g_per_in) == (pos, ei, mass)
     assert write_ei_csv(pos, ei).splitlines()[0] == "position_mm,ei_nm2"
+
+
+@pytest.mark.parametrize("column", ["ei_nm2", "mass_g_per_in"])
+def test_a_number_that_overflows_is_not_finite(column):
+    """``1e400`` is written as a number but is inf as a float: named as not finite, at its row and column."""
+    cells = {"ei_nm2": "1e400", "mass_g_per_in": "2.0"} if column == "ei_nm2" else {"ei_nm2": "30", "mass_g_per_in": "1e400"}
+    data = f"position_mm,ei_nm2,mass_g_per_in\n100,30,2.0\n200,{cells['ei_nm2']},{cells['mass_g_per_in']}\n300,40,2.0\n"
+    with pytest.raises(InputErrors) as err:
+        parse_ei_csv(data.encode(), max_rows=100)
+    (e,) = err.value.errors
+    assert (e.row, e.column) == (2, column) and "is not a finite number" in e.msg

@@ -393,3 +393,52 @@ def test_a_drive_that_misses_the_ball_with_a_shaft_of_another_length_names_the_c
         swing_golfer(reference_shaft("driver"), golfer_preset("pga-tour", "7-iron"))
     assert err.value.field == "club"
     assert "8.00 in longer" in err.value.reason and "wrist release" not in err.value.reason
+
+
+def test_the_re_aim_swings_the_own_shaft_with_the_torsion_it_was_fitted_with():
+    """A golfer fitted at torque 8 deg (the fit records it): 1 mm and 1 in longer builds of its own shaft,
+    swung at that torque, keep face to path within the fit's 0.5 deg (the re-aim at the default 4 deg left
+    -1.98 deg at +1 mm: the review's probe)."""
+    g0 = golfer_preset("pga-tour", "driver")
+    opts = replace(G.default_options("driver"), torque_deg=8.0)
+    g = fit_golfer(g0.target, reference_shaft("driver"), "driver", options=opts, start=g0.drive)
+    assert g.fit["shaft"]["torque_deg"] == 8.0
+    for extra_mm in (1.0, 25.4):
+        shot = swing_golfer(g.own_shaft.built_to_length(g.own_shaft.length_mm + extra_mm), g, options=opts)
+        assert shot.golfer["length_adaptation"]["re_aimed"]
+        for q, v in G._aim_values(g).items():
+            assert shot.golfer["delivery"][q] == pytest.approx(v, abs=0.5), (extra_mm, q)
+
+
+def test_an_own_shaft_that_cannot_be_built_to_the_length_swings_as_fitted_and_says_why():
+    """An own shaft measured at 3 points: a build that cuts one of them off cannot be made, so the drive is
+    swung as fitted with the reason (it raised a ProfileError: a 500 through the API)."""
+    from app.physics.profile import EIProfile
+
+    g = golfer_preset("pga-tour", "driver")
+    three = EIProfile([100.0, 500.0, 1100.0], [30.0, 50.0, 80.0], g.own_shaft.length_mm, g.own_shaft.mass_kg)
+    g = replace(g, own_shaft=three)
+    shot = swing_golfer(reference_shaft("driver").trimmed(butt_mm=2 * 25.4), g)
+    ad = shot.golfer["length_adaptation"]
+    assert ad["re_aimed"] is False and "cannot be built to this length" in ad["reason"]
+    assert shot.golfer["swung_drive"] == g.drive.to_dict()
+
+
+def test_the_result_names_the_drive_it_swung():
+    g = golfer_preset("pga-tour", "driver")
+    same = swing_golfer(reference_shaft("driver"), g).golfer
+    assert same["swung_drive"] == g.drive.to_dict() == same["drive"]
+    longer = swing_golfer(g.own_shaft.built_to_length(g.own_shaft.length_mm + 25.4), g).golfer
+    assert longer["drive"] == g.drive.to_dict()  # the golfer as fitted: it round-trips
+    changed = {k for k, v in longer["swung_drive"].items() if v != longer["drive"][k]}
+    assert changed and changed <= set(longer["length_adaptation"]["drive_change"])
+
+
+def test_a_tabulated_own_shaft_round_trips_to_the_bit():
+    """The table is scaled to the mass once; a round trip keeps it (the re-aim's cache key with it)."""
+    from app.physics.profile import EIProfile
+
+    own = golfer_preset("pga-tour", "driver").own_shaft.extended(25.4)
+    assert own.mass_per_length_kg_per_m is not None
+    d = own.to_dict()
+    assert EIProfile(**d).to_dict() == d

@@ -156,3 +156,13 @@ def test_a_candidate_whose_drive_was_not_re_aimed_takes_the_as_fitted_length_fig
         pred = {**ref, "length_re_aimed": flag}
         assert ranking.difference_resolution("dynamic_loft_deg", pred, ref, -1.0) == pytest.approx(
             np.hypot(base, per_in["dynamic_loft_deg"])), flag
+
+
+def test_a_swing_at_another_length_without_a_re_aim_counts_as_swung_as_fitted():
+    from app.players.chain import _length_re_aimed
+
+    assert _length_re_aimed({"length_adaptation": None, "length_difference_in": -1.0}) is False
+    assert _length_re_aimed({"length_adaptation": None, "length_difference_in": 0.01}) is None  # within 0.5 mm
+    assert _length_re_aimed({"length_adaptation": None, "length_difference_in": None}) is None
+    assert _length_re_aimed({"length_adaptation": {"re_aimed": True}, "length_difference_in": 1.0}) is True
+    assert _length_re_aimed({"length_adaptation": {"re_aimed": False}, "length_difference_in": 1.0}) is False

@@ -147,3 +147,18 @@ def test_a_wedge_shaft_swings_with_the_pw_and_says_how_far_to_trust_it(capsys):
     code, out, err = run(capsys, ROOT / "examples" / "reference_wedge_s.csv", "--head-speed-mph", "78",
                          "--club", "pw", "--json")
     assert code == 0 and json.loads(out)["impact"]["head_speed_mph"] == pytest.approx(78.0, abs=0.5)
+
+
+def test_the_own_shafts_mass_column_is_its_mass_when_the_candidate_has_another(capsys, tmp_path):
+    """--fit-mass-g defaults to OWN.csv's mass column (it took --mass-g, the candidate's, and refused the
+    table: 'integrates to 109.8 g ... but its mass is 60.0 g')."""
+    lines = SAMPLE.read_text().strip().splitlines()
+    own = tmp_path / "own.csv"
+    own.write_text("\n".join([lines[0] + ",mass_g_per_in"] + [f"{line},2.0" for line in lines[1:]]) + "\n")
+    delivery = tmp_path / "delivery.json"
+    delivery.write_text(json.dumps({"head_speed_mph": 98, "attack_deg": -1.0, "dynamic_loft_deg": 13.5}))
+    code, out, err = run(capsys, DRIVER_S, "--mass-g", 60, "--fit-delivery", delivery, "--fit-shaft", own, "--json")
+    assert code == 0, err
+    g = json.loads(out)["golfer"]
+    assert g["fit"]["shaft"]["mass_g"] == pytest.approx(2.0 * 45.0, rel=1e-9)  # 2 g/in over the club's 45 in
+    assert g["own_shaft"]["mass_per_length_kg_per_m"] is not None

@@ -1,11 +1,13 @@
-"""Golfers: the robot's drive fitted to a measured delivery, then swung unchanged with any shaft.
+"""Golfers: the robot's drive fitted to a measured delivery, then swung unchanged with any shaft of its length.
 
 A launch monitor measures a golfer's *delivery* with their own club: head speed, attack angle,
 dynamic loft (or shaft lean), club path and face to path, and a tempo can be timed.  A
 :class:`Golfer` is the robot drive (:class:`~app.physics.swing.robot.RobotSwing`) that reproduces
 that delivery with that shaft.  Every other shaft is then swung with **the same drive**: the shaft
 changes the delivery as the physics says and nothing is re-tuned per shaft (physics-notes 4: a
-model that re-tunes its drive for every shaft hides the shaft's effect).
+model that re-tunes its drive for every shaft hides the shaft's effect).  A shaft of another length
+swings the drive re-aimed once for that length on the golfer's own shaft built to it
+(:func:`length_adapted_drive`), as a golfer adapts to a longer club; flex still acts unchanged.
 
 Entry points
 ------------
@@ -595,7 +597,7 @@ def _fit_from(target, profile, club, setup, options, base, name, source, shaft_l
     x, r = _levenberg_marquardt(sw, x0, max_swings=max_swings)
     drive = sw.drive(x)
     achieved = sw.delivery(x)
-    fit = _fit_report(sw, achieved, profile, shaft_label)
+    fit = _fit_report(sw, achieved, profile, shaft_label, options)
     worst = max(fit["quantities"], key=lambda q: abs(fit["quantities"][q]["residual"]) / TOLERANCES[q])
     if not fit["converged"]:
         w = fit["quantities"][worst]
@@ -604,7 +606,8 @@ def _fit_from(target, profile, club, setup, options, base, name, source, shaft_l
     return Golfer(name=name, club=club, drive=drive, target=target, fit=fit, source=source, own_shaft=profile)
 
 
-def _fit_report(sw: _Swinger, achieved: dict | None, profile: EIProfile, shaft_label: str) -> dict:
+def _fit_report(sw: _Swinger, achieved: dict | None, profile: EIProfile, shaft_label: str,
+                options: ShotOptions) -> dict:
     q = {}
     for name, tv in sw.values.items():
         a = float("nan") if achieved is None else float(achieved[name])
@@ -612,15 +615,21 @@ def _fit_report(sw: _Swinger, achieved: dict | None, profile: EIProfile, shaft_l
     ok = achieved is not None and all(abs(v["residual"]) <= v["tolerance"] for v in q.values())
     return {"quantities": q, "converged": bool(ok), "swings": sw.swings,
             "shaft": {"label": shaft_label, "length_in": profile.length_mm / units.MM_PER_IN,
-                      "mass_g": profile.mass_kg * 1e3, "head_height_at_ball_mm": sw.height_mm}}
+                      "mass_g": profile.mass_kg * 1e3, "head_height_at_ball_mm": sw.height_mm,
+                      # The own shaft's torsion as fitted: a re-aim for another length swings it the same.
+                      "torque_deg": options.torque_deg,
+                      "gj_position_mm": None if options.gj_position_mm is None else list(options.gj_position_mm),
+                      "gj_nm2": None if options.gj_nm2 is None else list(options.gj_nm2)}}
 
 
 def swing_golfer(profile: EIProfile, golfer: Golfer, *, club: str | None = None, ball: Ball | None = None,
                  air: AirConditions | None = None, options: ShotOptions | None = None) -> ShotResult:
-    """Swing a shaft with the golfer's drive, unchanged; impact and flight.
+    """Swing a shaft with the golfer's drive, unchanged for the own shaft's length and re-aimed for
+    another (:func:`length_adapted_drive`); impact and flight.
 
-    ``club`` defaults to the golfer's club.  The result's ``golfer`` entry holds the golfer and,
-    under ``delivery_change``, this shaft's delivery minus the golfer's measured one.
+    ``club`` defaults to the golfer's club.  The result's ``golfer`` entry holds the golfer,
+    ``swung_drive`` (the drive behind the numbers), ``length_adaptation`` and, under
+    ``delivery_change``, this shaft's delivery minus the golfer's measured one.
     """
     club = _check_club(club or golfer.club)
     # A drive is fitted to one club's delivery; the same drive with another club's length and head is
@@ -653,7 +662,8 @@ def swing_golfer(profile: EIProfile, golfer: Golfer, *, club: str | None = None,
     outside = calibration_warning(club)
     if outside is not None:
         _add_warning(checks, warning("calibration", literal(outside)))
-    shot.golfer = {**golfer.to_dict(), "swung_club": club, "delivery": got, "delivery_change": change, **checks}
+    shot.golfer = {**golfer.to_dict(), "swung_club": club, "swung_drive": drive.to_dict(), "delivery": got,
+                   "delivery_change": change, **checks}
     return shot
 
 
@@ -712,22 +722,43 @@ def length_adapted_drive(golfer: Golfer, length_mm: float, options: ShotOptions)
     own = golfer.own_shaft
     if own is None or abs(length_mm - own.length_mm) <= LENGTH_ADAPT_MM:
         return golfer.drive, None
-    # The shaft's own torsion is the candidate's, not the golfer's: the re-aim takes the fit's default, so
-    # that every shaft of this length swings one drive (a study sets each design's torque).
-    base = ShotOptions()
-    options = replace(options, record_history=False, torque_deg=base.torque_deg, gj_position_mm=base.gj_position_mm,
-                      gj_nm2=base.gj_nm2)
+    # The candidate's torsion is not the golfer's: the re-aim swings the own shaft with the torsion it was
+    # fitted with, so every shaft of this length swings one drive (a study sets each design's torque).
+    options = _own_torsion(golfer, replace(options, record_history=False))
     key = json.dumps([golfer.club, golfer.drive.to_dict(), golfer.target.to_dict(), _aim_values(golfer),
                       own.to_dict(), round(float(length_mm), 3), repr(options)], sort_keys=True, default=str)
     with _ADAPTED_LOCK:
         hit = _ADAPTED.get(key)
     if hit is None:  # computed outside the lock: two threads may both compute it, with the same result
-        hit = _reaim(golfer, own.built_to_length(length_mm), options)
+        try:
+            built = own.built_to_length(length_mm)
+        except ProfileError as exc:  # e.g. a cut that leaves fewer than 3 of the own shaft's measurements
+            hit = (golfer.drive, {"re_aimed": False, "own_shaft_length_in": own.length_mm / units.MM_PER_IN,
+                                  "length_in": length_mm / units.MM_PER_IN, "swings": 0,
+                                  "reason": f"the own shaft cannot be built to this length ({exc.reason})"})
+        else:
+            hit = _reaim(golfer, built, options)
         with _ADAPTED_LOCK:
             if len(_ADAPTED) >= _ADAPTED_MAX:
                 _ADAPTED.pop(next(iter(_ADAPTED)))
             _ADAPTED[key] = hit
     return hit[0], copy.deepcopy(hit[1])  # the caller's report may be changed; the cached one not
+
+
+def _own_torsion(golfer: Golfer, options: ShotOptions) -> ShotOptions:
+    """``options`` with the torsion the golfer's own shaft was fitted with (``fit.shaft``: ``torque_deg``,
+    ``gj_position_mm``, ``gj_nm2``); a fit that does not record it (the stored presets) was made at the
+    defaults."""
+    shaft = (golfer.fit or {}).get("shaft", {})
+    base = ShotOptions()
+    torque, gj_pos, gj = shaft.get("torque_deg"), shaft.get("gj_position_mm"), shaft.get("gj_nm2")
+    try:
+        return replace(options, torque_deg=float(torque) if _fin(torque) else base.torque_deg,
+                       gj_position_mm=None if gj_pos is None or gj is None else tuple(map(float, gj_pos)),
+                       gj_nm2=None if gj_pos is None or gj is None else tuple(map(float, gj)))
+    except (SwingInputError, TypeError, ValueError):
+        raise SwingInputError("golfer.fit.shaft", "torque_deg, gj_position_mm and gj_nm2 must be a valid shaft "
+                                                  "torsion (ShotOptions)") from None
 
 
 def _reaim(golfer: Golfer, built: EIProfile, options: ShotOptions) -> tuple[RobotSwing, dict]:

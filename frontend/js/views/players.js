@@ -273,7 +273,8 @@ function diffCell(d, digits, q = "") {
 
 // A candidate's build: cut to the player's length, or swung at another length (the model's resolution widens).
 function lengthNote(c) {
-  const len = (inches) => `${num(show("length", fromApi.in(Math.abs(inches))), 2)} ${unit("length")}`;
+  // In the length quantity's own decimals, as the model notes print it (2 in, 1 mm).
+  const len = (inches) => fmt("length", fromApi.in(Math.abs(inches)));
   if (c.butt_cut_in > 0) return `cut ${len(c.butt_cut_in)} at the butt to your length`;
   const d = c.length_difference_in;
   if (d && Math.abs(d) >= 1 / 64) return `${len(d)} ${d > 0 ? "longer" : "shorter"} than your shaft: the resolution includes the length`;
