@@ -113,14 +113,27 @@ def run_one_chunk(job_id: int, owner: str) -> bool:
         except JobCancelled:
             service.cancel_running(job_id, owner, claim.chunk_index)
             return False
-        except SoftTimeLimitExceeded:
-            limit_s = get_settings().job_chunk_soft_time_limit_s
-            service.fail_job(job_id, owner, claim.chunk_index, f"exceeded the chunk time limit of {limit_s:g} s")
-            return False
         except Exception as exc:
+            # The soft limit's exception can land inside a library call that wraps it (a database write
+            # of the chunk's progress): it is still the time limit.
+            if _raised_by(exc, SoftTimeLimitExceeded):
+                limit_s = get_settings().job_chunk_soft_time_limit_s
+                service.fail_job(job_id, owner, claim.chunk_index, f"exceeded the chunk time limit of {limit_s:g} s")
+                return False
             log.exception("job %s chunk %s failed", job_id, claim.chunk_index)
             service.fail_job(job_id, owner, claim.chunk_index, f"{type(exc).__name__}: {exc}")
             return False
+
+
+def _raised_by(exc: BaseException, kind: type[BaseException]) -> bool:
+    """Whether ``exc`` is ``kind`` or was raised while handling one (its cause or context chain)."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, kind):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 @celery_app.task(name=service.TASK_NAME, bind=True)

@@ -382,5 +382,5 @@ def scenario_chunk_time_limit(backend: Backend) -> None:
         job = api.submit("probe", chunks=2, chunk_ms=3000)
         final = api.wait_final(job["id"], 30, backend)
         assert final["state"] == "failed", final
-        assert final["error"] == "chunk 0: exceeded the chunk time limit of 1 s"
+        assert final["error"] == "chunk 0: exceeded the chunk time limit of 1 s", final
         assert [c["state"] for c in chunk_rows(job["id"])] == ["pending", "pending"]
