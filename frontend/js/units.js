@@ -83,6 +83,15 @@ export function toSI(quantity, shownValue, system) {
   return shownValue / convert(1);
 }
 
+/**
+ * A number typed in one system re-expressed in another (a unit switch keeps what was typed): two
+ * decimals finer than the quantity is shown with, so 105 mph reads 46.9392 m/s and 65.5 g 0.0655 kg.
+ */
+export function convertTyped(quantity, typed, fromSystem, toSystem) {
+  const [, , digits] = spec(quantity, toSystem);
+  return Number(show(quantity, toSI(quantity, typed, fromSystem), toSystem).toFixed(digits + 2));
+}
+
 /** Format an SI value with its unit, e.g. fmt("mass", 0.065) -> "65.0 g". */
 export function fmt(quantity, siValue, { digits, withUnit = true, system } = {}) {
   if (siValue === null || siValue === undefined || Number.isNaN(siValue)) return "—";

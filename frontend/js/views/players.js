@@ -12,7 +12,8 @@
 import { jobs as jobsApi, request, shafts as shaftsApi } from "../api.js";
 import { PALETTE, modelProfile, plot } from "../charts.js";
 import { errorPanel, h, hashQuery, loading, replaceChildren, setHashQuery } from "../dom.js";
-import { fmt, fromApi, show, toSI, unit, M_PER_IN } from "../units.js";
+import { keepInputs, keptFor, restoreInputs } from "../kept.js";
+import { currentSystem, fmt, fromApi, show, toSI, unit, M_PER_IN } from "../units.js";
 import { warningTexts } from "../warnings.js";
 
 const CLUBS = ["driver", "3-wood", "5-wood", "hybrid", "3-iron", "4-iron", "5-iron", "6-iron", "7-iron", "8-iron",
@@ -134,6 +135,11 @@ async function renderList(container) {
         h("td", {}, p.shaft_name ?? "—"), h("td", { class: "num" }, p.session_count))))))
     : h("p", { class: "muted", id: "players-empty" }, "No players yet.");
   replaceChildren(container, h("h1", {}, "Players"), form, table);
+  // A player half typed in is still there after a unit switch.
+  const system = currentSystem();
+  const kept = keptFor("players-list", window.location.hash);
+  restoreInputs(form, kept, system);
+  keepInputs(form, kept, system);
 }
 
 // --- charts ----------------------------------------------------------------------------------
@@ -370,6 +376,10 @@ async function renderPlayer(container, playerId) {
   const sessionId = q.session ? Number(q.session) : sessions.at(-1)?.id;
   const session = sessionId ? await api.session(playerId, sessionId) : null;
   const fit = q.fit ? fits.find((f) => f.id === Number(q.fit)) : fits.filter((f) => f.session_id === sessionId).at(-1);
+  // The ranking shown and the rack's settings, per route and fit: the page drawn again (a unit
+  // switch, a shot left out) shows them again instead of asking for a new ranking.
+  const system = currentSystem();
+  const kept = keptFor("player", `${window.location.hash}|fit ${fit?.id ?? ""}`);
 
   const shaftSelect = select("player-current-shaft", [["", "—"], ...shafts.map((s) => [String(s.id), shaftLabel(s)])],
     player.shaft_id ? String(player.shaft_id) : "");
@@ -491,6 +501,12 @@ async function renderPlayer(container, playerId) {
     h("div", { class: "panel" }, h("h2", {}, "Optimal launch"), h("div", { id: "players-optimal", class: "chart tall" })),
     h("div", { class: "panel" }, h("h2", {}, "EI overlays"), h("div", { id: "players-ei", class: "chart" })));
 
+  const rankPanel = document.getElementById("rank-panel");
+  restoreInputs(rankPanel, kept, system, { "rank-length-min": "length", "rank-length-max": "length",
+    "rank-mass-min": "mass", "rank-mass-max": "mass" });
+  keepInputs(rankPanel, kept, system);
+  if (kept.ranking?.jobId) document.getElementById("report-link").setAttribute("href", `${reportHref()}&job=${kept.ranking.jobId}`);
+
   // Buttons get their handlers before the charts are awaited, so an early click is not lost.
   let chart = null;
   document.getElementById("fit-button").addEventListener("click", async () => {
@@ -563,15 +579,19 @@ async function renderPlayer(container, playerId) {
         flex: flex.length ? flex : null } };
     if (lw || sw) body.window = { launch_deg: lw, spin_rpm: sw };
     replaceChildren(out, loading("Swinging every candidate with the fitted drive…"));
+    kept.ranking = null;
     try {
       const answer = await api.rank(playerId, fit.id, body);
       let result = answer.result;
+      let jobId = null;
       if (answer.mode === "job") {
         const job = await waitForJob(answer.job.id, document.getElementById("rank-progress"));
         if (job.state !== "succeeded") throw new Error(`The ranking job ${job.state}: ${job.error ?? ""}`);
         result = job.result;
+        jobId = job.id;
         document.getElementById("report-link").setAttribute("href", `${reportHref()}&job=${job.id}`);
       }
+      kept.ranking = { result, jobId };
       await showRanking(result, chart);
     } catch (err) {
       replaceChildren(out, errorPanel(err, { id: "rank-error" }));
@@ -580,6 +600,8 @@ async function renderPlayer(container, playerId) {
   await drawShots(session, club);
   chart = await api.optimal(playerId, session.id).catch(() => null);
   if (chart) await drawOptimal(chart, null);
+  // The last ranking of this fit, drawn again from its answer: no new ranking is run.
+  if (kept.ranking) await showRanking(kept.ranking.result, chart);
   area.dataset.ready = "true";
   async function showRanking(result, optimalChart) {
     const tied = result.candidates.filter((c) => c.tied).length;
@@ -601,8 +623,13 @@ async function renderReport(container, playerId) {
   const session = await api.session(playerId, Number(q.session));
   const fit = q.fit ? await api.getFit(playerId, Number(q.fit)) : null;
   let result = null;
+  // The inline ranking is swung once per report address: drawn again (a unit switch), it is reused.
+  const kept = keptFor("player-report", window.location.hash);
   if (q.job) result = (await jobsApi.get(Number(q.job))).result;
-  else if (fit) result = (await api.rank(playerId, fit.id, { objective: q.objective ?? "carry", filter: { club: session.club }, mode: "inline" }).catch(() => null))?.result;
+  else if (fit) {
+    result = kept.result ?? (await api.rank(playerId, fit.id, { objective: q.objective ?? "carry", filter: { club: session.club }, mode: "inline" }).catch(() => null))?.result;
+    kept.result = result ?? null;
+  }
   const summary = session.cleaning.clubs[session.club];
   replaceChildren(container,
     h("div", { class: "report", id: "player-report" },

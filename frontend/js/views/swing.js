@@ -8,7 +8,8 @@
 import { shafts as shaftsApi, simulations } from "../api.js";
 import { PALETTE, plot } from "../charts.js";
 import { errorPanel, h, hashQuery, loading, replaceChildren } from "../dom.js";
-import { axisTitle, fmt, fromApi, show, toSI, unit } from "../units.js";
+import { keepInputs, keptFor, keptValue, restoreInputs } from "../kept.js";
+import { axisTitle, currentSystem, fmt, fromApi, show, toSI, unit } from "../units.js";
 import { warningTexts } from "../warnings.js";
 
 // The swing's settings as POST /api/v1/simulations/swing takes them (app/simulations/schemas.py):
@@ -30,6 +31,13 @@ const CONDITION_FIELDS = [
   { path: "air.wind_mph", label: () => `Wind speed (${unit("speed")})`, quantity: "speed", apiUnit: "mph", value: 0 },
   { path: "air.wind_toward_deg", label: () => "Wind blowing toward (°)", hint: "0 helping, 180 into the face, + to the right", value: 0 },
 ];
+
+// The inputs that hold a quantity with a unit, by id: a unit switch converts what was typed in them.
+const conditionId = (f) => `swing-${f.path.replace(".", "-")}`;
+const QUANTITY_OF_INPUT = {
+  "swing-head-speed": "speed",
+  ...Object.fromEntries(CONDITION_FIELDS.filter((f) => f.quantity).map((f) => [conditionId(f), f.quantity])),
+};
 
 /** The value a condition field starts with, in the units shown (speed follows the toggle). */
 function conditionDefault(f) {
@@ -189,17 +197,22 @@ async function shaftOptions(select, selected) {
 
 export function render(container) {
   const query = hashQuery();
+  const system = currentSystem();
+  // This route's last swing and typed settings: a unit switch draws the route again and shows them.
+  const kept = keptFor("swing", window.location.hash);
+  const start = (id, fallback) => keptValue(kept, id, system) ?? fallback;
+  const golferChoice = start("swing-golfer", query.golfer ?? "pga-tour");
   const shaftA = h("select", { id: "swing-shaft-a", required: true }, h("option", { value: "" }, "Loading…"));
   const shaftB = h("select", { id: "swing-shaft-b" }, h("option", { value: "" }, "Loading…"));
   const golfer = h("select", { id: "swing-golfer" }, h("option", { value: "pga-tour" }, "pga-tour"),
     h("option", { value: CUSTOM }, "Custom head speed"));
-  const club = h("select", { id: "swing-club" }, CLUBS.map((c) => h("option", { value: c, selected: c === (query.club ?? "driver") }, c)));
+  const club = h("select", { id: "swing-club" }, CLUBS.map((c) => h("option", { value: c, selected: c === start("swing-club", query.club ?? "driver") }, c)));
   const speed = h("input", { id: "swing-head-speed", inputmode: "decimal", value: fmt("speed", fromApi.mph(Number(query.speed ?? 100)), { withUnit: false, digits: 1 }) });
   const tempo = h("input", { id: "swing-tempo", inputmode: "decimal", placeholder: "the tour's 0.267" });
   const torque = h("input", { id: "swing-torque", inputmode: "decimal", placeholder: "the shaft's, else 4" });
   const golferInfo = h("p", { class: "muted", id: "swing-golfer-info" });
   const conditionInputs = Object.fromEntries(CONDITION_FIELDS.map((f) => [f.path,
-    h("input", { id: `swing-${f.path.replace(".", "-")}`, inputmode: "decimal", value: conditionDefault(f) })]));
+    h("input", { id: conditionId(f), inputmode: "decimal", value: conditionDefault(f) })]));
   const changedNote = h("span", { class: "muted", id: "swing-conditions-changed" });
   const message = h("div", { id: "swing-message", "aria-live": "polite" });
   const results = h("div", { id: "swing-results" });
@@ -225,7 +238,7 @@ export function render(container) {
   const customFields = h("div", { class: "form-grid", id: "swing-custom" },
     field(`Head speed at impact (${unit("speed")})`, speed, "head_speed_mph", "fitted on the club's reference shaft"),
     field("Downswing time (s)", tempo, "tempo_s", "blank: the tour's"));
-  customFields.hidden = query.golfer !== CUSTOM;
+  customFields.hidden = golferChoice !== CUSTOM;
   const form = h("form", { class: "panel", id: "swing-form", novalidate: true },
     h("div", { class: "form-grid" },
       h("label", { class: "field" }, "Shaft", shaftA),
@@ -238,6 +251,10 @@ export function render(container) {
     conditions,
     message, h("div", { class: "actions" }, run));
   replaceChildren(container, h("h1", {}, "Swing"), form, results);
+  restoreInputs(form, kept, system, QUANTITY_OF_INPUT);
+  keepInputs(form, kept, system);
+  conditions.open = Boolean(kept.conditionsOpen);
+  conditions.addEventListener("toggle", () => { kept.conditionsOpen = conditions.open; });
 
   // A collapsed section must not hide that the swing is not the default one.
   function noteChanges() {
@@ -249,6 +266,7 @@ export function render(container) {
   }
   conditions.addEventListener("input", noteChanges);
   conditions.addEventListener("change", noteChanges);
+  noteChanges();
 
   // The golfer presets: each has published rows for some clubs only (GET /simulations/golfers).
   let presets = [];
@@ -274,14 +292,14 @@ export function render(container) {
   simulations.golfers()
     .then((items) => {
       presets = items;
-      replaceChildren(golfer, items.map((p) => h("option", { value: p.name, selected: p.name === (query.golfer ?? "pga-tour") }, p.name)),
-        h("option", { value: CUSTOM, selected: query.golfer === CUSTOM }, "Custom head speed"));
+      replaceChildren(golfer, items.map((p) => h("option", { value: p.name, selected: p.name === golferChoice }, p.name)),
+        h("option", { value: CUSTOM, selected: golferChoice === CUSTOM }, "Custom head speed"));
       describeGolfer();
     })
     .catch((err) => replaceChildren(message, errorPanel(err)));
 
   let shafts = [];
-  Promise.all([shaftOptions(shaftA, query.shaft), shaftOptions(shaftB, query.compare)])
+  Promise.all([shaftOptions(shaftA, start("swing-shaft-a", query.shaft)), shaftOptions(shaftB, start("swing-shaft-b", query.compare))])
     .then(([items]) => { shafts = items; })
     .catch((err) => replaceChildren(message, errorPanel(err)));
 
@@ -363,22 +381,18 @@ export function render(container) {
     replaceChildren(message);
     replaceChildren(results, loading(`Swinging ${chosen.map((s) => s.name).join(" and ")}…`));
     run.disabled = true;
-    try {
-      // One after the other: each swing is a few seconds of CPU on the server.
+    // One after the other: each swing is a few seconds of CPU on the server.  Kept while it runs, so a
+    // page drawn again meanwhile (a unit switch) waits for the same swings instead of losing them.
+    const pending = (async () => {
       const runs = [];
       for (const shaft of chosen) runs.push({ shaft, result: await swingShaft(shaft, body, torqueDeg) });
-      // The model's own warnings (a shaft of another length than the golfer's fit, ...), per shaft.
-      const warnings = runs.flatMap(({ shaft, result }) => warningTexts(result.golfer).map((w) => `${shaft.name}: ${w}`));
-      replaceChildren(results,
-        warnings.length ? h("div", { class: "notice caution", id: "swing-warnings" }, warnings.map((w) => h("p", {}, w))) : null,
-        h("div", { class: "grid-2" },
-          h("div", { class: "panel" }, h("h2", {}, "Shaft deflection through the downswing"),
-            h("div", { id: "swing-deflection-chart", class: "chart", role: "img", "aria-label": "Lead/lag and toe-down against time" })),
-          h("div", { class: "panel" }, h("h2", {}, "Impact and flight"), h("div", { class: "table-wrap" }, numbersTable(runs)))),
-        h("div", { class: "panel" }, h("h2", {}, "Ball flight"),
-          h("div", { id: "swing-trajectory-chart", class: "chart tall", role: "img", "aria-label": "3D ball-flight trajectory" })));
-      await drawDeflection(runs);
-      await drawTrajectory(runs);
+      return runs;
+    })();
+    Object.assign(kept, { runs: null, pending });
+    try {
+      const runs = await pending;
+      kept.runs = runs;
+      if (results.isConnected) await showRuns(runs);
     } catch (err) {
       if (err.status === 404 || err.status === 405) {
         replaceChildren(results, errorPanel({ message: "The swing simulator is not available on this server yet." }));
@@ -391,7 +405,33 @@ export function render(container) {
       replaceChildren(results, errorPanel({ message: marked ? `${err.message} (marked beside the fields).` : err.message, fieldErrors: leftover },
         { id: "swing-server-error" }));
     } finally {
+      if (kept.pending === pending) kept.pending = null;
       run.disabled = false;
     }
   });
+
+  // The results, drawn from the swing answers alone (no request), in the units now chosen.
+  async function showRuns(runs) {
+    // The model's own warnings (a shaft of another length than the golfer's fit, ...), per shaft.
+    const warnings = runs.flatMap(({ shaft, result }) => warningTexts(result.golfer).map((w) => `${shaft.name}: ${w}`));
+    replaceChildren(results,
+      warnings.length ? h("div", { class: "notice caution", id: "swing-warnings" }, warnings.map((w) => h("p", {}, w))) : null,
+      h("div", { class: "grid-2" },
+        h("div", { class: "panel" }, h("h2", {}, "Shaft deflection through the downswing"),
+          h("div", { id: "swing-deflection-chart", class: "chart", role: "img", "aria-label": "Lead/lag and toe-down against time" })),
+        h("div", { class: "panel" }, h("h2", {}, "Impact and flight"), h("div", { class: "table-wrap" }, numbersTable(runs)))),
+      h("div", { class: "panel" }, h("h2", {}, "Ball flight"),
+        h("div", { id: "swing-trajectory-chart", class: "chart tall", role: "img", "aria-label": "3D ball-flight trajectory" })));
+    await drawDeflection(runs);
+    await drawTrajectory(runs);
+  }
+
+  // No new request: the last swing of this route is drawn again, or the one still running awaited
+  // (its errors are shown by the page that started it; here only that it failed).
+  const shown = kept.runs ? Promise.resolve(kept.runs) : kept.pending;
+  if (shown) {
+    if (!kept.runs) replaceChildren(results, loading("Swinging…"));
+    shown.then((runs) => (results.isConnected ? showRuns(runs) : null))
+      .catch((err) => replaceChildren(results, errorPanel(err, { id: "swing-server-error" })));
+  }
 }

@@ -1,0 +1,61 @@
+// What a page had on screen when it is drawn again for the same route: the unit toggle re-renders
+// the route from scratch (app.js), which lost a swing or a ranking just computed and the values
+// typed into the forms.  Each view keeps its last results (the API's answers, in the API's units)
+// and its typed inputs here, per route, and shows them again in the units now chosen.  Module
+// state: it lives as long as the page (not across a reload) and a new route key starts afresh.
+
+import { parseDecimal } from "./forms.js";
+import { convertTyped } from "./units.js";
+
+const KEPT = new Map();
+
+/** The kept state of `view` for `key` (the route with its parameters); another key clears it. */
+export function keptFor(view, key) {
+  let state = KEPT.get(view);
+  if (!state || state.key !== key) {
+    state = { key, inputs: {} };
+    KEPT.set(view, state);
+  }
+  return state;
+}
+
+/**
+ * Record every input and select under `root` (by id) as the user changes it, with the unit system
+ * its labels were drawn in: an input left alone keeps the text and system it was first typed in,
+ * so switching there and back gives the same text.  File inputs cannot be set again: not kept.
+ */
+export function keepInputs(root, state, system) {
+  const record = (event) => {
+    const el = event.target;
+    if (!el.id || el.type === "file" || !("value" in el)) return;
+    state.inputs[el.id] = el.type === "checkbox" ? { checked: el.checked } : { text: el.value, system };
+  };
+  root.addEventListener("input", record);
+  root.addEventListener("change", record);
+}
+
+/** The kept text of input `id`, converted to `system` when `quantity` is given; undefined when none. */
+export function keptValue(state, id, system, quantity) {
+  const entry = state.inputs[id];
+  if (!entry || entry.text === undefined) return undefined;
+  if (!quantity || entry.system === system) return entry.text;
+  const typed = parseDecimal(entry.text);
+  // Blank or not a number: left as typed, for the form's own check to name.
+  return typed === null || Number.isNaN(typed) ? entry.text : String(convertTyped(quantity, typed, entry.system, system));
+}
+
+/**
+ * Put the kept values back into the inputs under `root`; `quantities` maps an input id to its
+ * units.js quantity (converted from the system it was typed in).  A select whose options are not
+ * there yet (loaded later) is left to its loader, which can ask keptValue.
+ */
+export function restoreInputs(root, state, system, quantities = {}) {
+  for (const [id, entry] of Object.entries(state.inputs)) {
+    const el = root.querySelector(`#${CSS.escape(id)}`);
+    if (!el) continue;
+    if (entry.checked !== undefined) el.checked = entry.checked;
+    else if (el.tagName !== "SELECT" || [...el.options].some((o) => o.value === entry.text)) {
+      el.value = keptValue(state, id, system, quantities[id]);
+    }
+  }
+}
