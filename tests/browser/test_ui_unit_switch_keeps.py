@@ -163,4 +163,36 @@ def test_a_unit_switch_keeps_the_ranked_rack_and_its_filters(page, live_server, 
     assert page.inner_text("#rank-table") == table_fitter
     assert _inputs(page, RANK_INPUTS) == typed
     assert len(ranks) == 1
+
+    # The printable report ranks the rack inline once; a unit switch there draws that ranking again.
+    page.click("#report-link")
+    page.wait_for_selector("#player-report[data-ready='true']", timeout=120_000)
+    assert len(ranks) == 2
+    report_fitter = page.inner_text("#rank-table")
+    page.select_option("#unit-system", "si")
+    page.wait_for_selector("#rank-table th:text-is('Carry m (Δ ± res.)')", timeout=60_000)
+    page.wait_for_selector("#player-report[data-ready='true']", timeout=60_000)
+    page.select_option("#unit-system", "fitter")
+    page.wait_for_selector("#rank-table th:text-is('Carry yd (Δ ± res.)')", timeout=60_000)
+    page.wait_for_selector("#player-report[data-ready='true']", timeout=60_000)
+    assert page.inner_text("#rank-table") == report_fitter
+    assert len(ranks) == 2, ranks
+    assert not page.js_errors
+
+
+def test_a_unit_switch_while_the_swing_runs_shows_that_swing(page, live_server):
+    with live_server.api() as api:
+        shaft = create_shaft(api, "Keep units running", "sample_profile.csv")
+    _units(page, "fitter")
+    swings = _record(page, "/simulations/swing")
+    page.goto(f"/#/swing?shaft={shaft['id']}")
+    page.wait_for_selector(f"#swing-shaft-a option[value='{shaft['id']}']", state="attached")
+    page.select_option("#swing-shaft-a", str(shaft["id"]))
+    page.click("#swing-run")
+    page.wait_for_selector("#swing-results .loading")
+    page.select_option("#unit-system", "si")  # the page is drawn again before the answer comes
+    page.wait_for_function("() => document.querySelector('#swing-carry td')?.innerText.endsWith(' m')", timeout=120_000)
+    page.wait_for_selector("#swing-trajectory-chart[data-rendered]")
+    assert len(swings) == 1
+    assert page.locator("#swing-results .error-panel").count() == 0
     assert not page.js_errors
