@@ -2,6 +2,7 @@
 
 import { auth } from "./api.js";
 import { h, replaceChildren } from "./dom.js";
+import { forgetKept } from "./kept.js";
 import { currentSystem, setSystem } from "./units.js";
 
 // Views load on first use, so the first paint only needs the view being opened.
@@ -135,7 +136,10 @@ async function start() {
   await loadUser();
   // Only now: a hash change while the user was still loading rendered as logged out and sent a
   // signed-in user to the login page. The render below reads whatever hash is current.
-  window.addEventListener("hashchange", render);
+  window.addEventListener("hashchange", () => {
+    forgetKept(); // kept results are for redraws of the page on screen, not for coming back to it
+    render();
+  });
   await render();
 }
 

@@ -2,12 +2,22 @@
 // the route from scratch (app.js), which lost a swing or a ranking just computed and the values
 // typed into the forms.  Each view keeps its last results (the API's answers, in the API's units)
 // and its typed inputs here, per route, and shows them again in the units now chosen.  Module
-// state: it lives as long as the page (not across a reload) and a new route key starts afresh.
+// state: it lives until the next navigation (app.js forgets it on a hash change), so only a redraw
+// of the page on screen finds it; a new route key starts afresh.
 
 import { parseDecimal } from "./forms.js";
 import { convertTyped } from "./units.js";
 
 const KEPT = new Map();
+
+/**
+ * Forget every view's kept state: called on a navigation (a hash change), so that only a redraw of
+ * the same page (the unit toggle, a view's own rerender) finds it.  Coming back to a page later
+ * fetches afresh: a rack or a shaft may have changed meanwhile.
+ */
+export function forgetKept() {
+  KEPT.clear();
+}
 
 /** The kept state of `view` for `key` (the route with its parameters); another key clears it. */
 export function keptFor(view, key) {

@@ -196,3 +196,22 @@ def test_a_unit_switch_while_the_swing_runs_shows_that_swing(page, live_server):
     assert len(swings) == 1
     assert page.locator("#swing-results .error-panel").count() == 0
     assert not page.js_errors
+
+
+def test_leaving_the_page_forgets_what_it_kept(page, live_server):
+    """Kept results are for a redraw of the page on screen: navigating away and back fetches afresh (a rack
+    or a shaft may have changed meanwhile), so the swing is not shown again until it is run."""
+    with live_server.api() as api:
+        shaft = create_shaft(api, "Keep units leave", "sample_profile.csv")
+    _units(page, "fitter")
+    page.goto(f"/#/swing?shaft={shaft['id']}")
+    page.wait_for_selector(f"#swing-shaft-a option[value='{shaft['id']}']", state="attached")
+    page.select_option("#swing-shaft-a", str(shaft["id"]))
+    page.click("#swing-run")
+    page.wait_for_selector("#swing-trajectory-chart[data-rendered]", timeout=120_000)
+    page.goto("/#/library")
+    page.wait_for_selector("#view section.view")
+    page.go_back()
+    page.wait_for_selector(f"#swing-shaft-a option[value='{shaft['id']}']", state="attached")
+    assert page.locator("#swing-carry").count() == 0
+    assert page.locator("#swing-trajectory-chart[data-rendered]").count() == 0
