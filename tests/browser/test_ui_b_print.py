@@ -82,3 +82,21 @@ def test_the_shaft_page_and_compare_link_to_the_sheet(page, two_shafts):
     page.click("#compare-sheet")
     page.wait_for_selector("#fitting-sheet[data-ready]", timeout=180_000)
     assert "Sheet soft" in page.inner_text("#sheet-swing")
+
+
+def test_a_unit_switch_redraws_the_sheet_without_swinging_again(page, live_server, two_shafts):
+    """The sheet swings each shaft once (POST /simulations/swing); a unit switch drew the route again and
+    swung them all again.  Now it is drawn again in the new units from what it loaded."""
+    stiff, soft = two_shafts
+    page.goto("/")
+    page.wait_for_selector("#view section.view")
+    page.evaluate("() => localStorage.setItem('shaftlab.units', 'fitter')")
+    swings: list[str] = []
+    page.on("request", lambda r: swings.append(r.url) if "/simulations/swing" in r.url and r.method == "POST" else None)
+    page.goto(f"/#/sheet?ids={stiff['id']},{soft['id']}")
+    page.wait_for_selector("#fitting-sheet[data-ready]", timeout=180_000)
+    assert len(swings) == 2 and " yd" in page.inner_text("#sheet-swing")
+    page.select_option("#unit-system", "si")
+    page.wait_for_function("() => document.querySelector('#sheet-swing')?.innerText.includes(' m/s')", timeout=30_000)
+    page.wait_for_selector("#fitting-sheet[data-ready]")
+    assert len(swings) == 2, swings

@@ -7,6 +7,7 @@
 import { request, shafts as shaftsApi, simulations } from "../api.js";
 import { PALETTE, plot } from "../charts.js";
 import { errorPanel, h, hashQuery, loading, replaceChildren } from "../dom.js";
+import { keptFor } from "../kept.js";
 import { axisTitle, CPM_PER_HZ, fmt, fromApi, show, unit } from "../units.js";
 
 const MAX_SHAFTS = 3;
@@ -100,13 +101,18 @@ export async function render(container) {
     replaceChildren(container, errorPanel({ message: "No shaft chosen: open a sheet from a shaft's page or from Compare." }));
     return;
   }
-  replaceChildren(container, loading("Preparing the fitting sheet (lab tests and a robot swing per shaft)…"));
-  let entries;
-  try {
-    entries = await Promise.all(ids.map(loadOne));
-  } catch (err) {
-    replaceChildren(container, errorPanel(err));
-    return;
+  // Drawn again on the same address (a unit switch), the sheet reuses what it loaded and swung.
+  const kept = keptFor("sheet", window.location.hash);
+  let entries = kept.entries;
+  if (!entries) {
+    replaceChildren(container, loading("Preparing the fitting sheet (lab tests and a robot swing per shaft)…"));
+    try {
+      entries = await Promise.all(ids.map(loadOne));
+    } catch (err) {
+      replaceChildren(container, errorPanel(err));
+      return;
+    }
+    kept.entries = entries;
   }
   const names = entries.map((e) => e.shaft.name);
   const title = entries.length === 1 ? `Fitting sheet: ${names[0]}` : `Fitting sheet: ${names.join(" vs ")}`;
