@@ -41,6 +41,8 @@ BALANCE_POINT_TOLERANCE_MM = 5.0
 # any shaft's butt, has EI = 200 GPa * pi d^4 / 64 = 8e3 N m^2.  Beyond this a profile is not a
 # shaft, and the FE matrices lose all precision (EI 1e300 overflowed in build_club).
 EI_MAX_NM2 = 1.0e6
+# Fewest EI measurements a profile is built from.
+MIN_MEASUREMENTS = 3
 
 
 class ProfileError(ValueError):
@@ -240,8 +242,8 @@ class EIProfile:
         mass_kg = _check_positive_scalar(self.mass_kg, "mass_kg")
         if pos.size != ei.size:
             raise ProfileError("ei_nm2", f"{ei.size} EI values for {pos.size} positions")
-        if pos.size < 3:
-            raise ProfileError("position_mm", f"at least 3 measurements are needed, got {pos.size}")
+        if pos.size < MIN_MEASUREMENTS:
+            raise ProfileError("position_mm", f"at least {MIN_MEASUREMENTS} measurements are needed, got {pos.size}")
         for i, (p, e) in enumerate(zip(pos, ei, strict=True)):
             row = i + 1
             if not math.isfinite(p):

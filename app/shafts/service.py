@@ -36,7 +36,13 @@ from app.core.errors import (
     profile_input_error,
 )
 from app.core.read_path import read_rows
-from app.physics.profile import EIProfile, ProfileError, check_mass_table, profile_from_points
+from app.physics.profile import (
+    MIN_MEASUREMENTS,
+    EIProfile,
+    ProfileError,
+    check_mass_table,
+    profile_from_points,
+)
 from app.physics.units import MM_PER_IN, g_per_in_to_kg_per_m, g_to_kg
 from app.shafts.csv import (
     FILE_LOC,
@@ -155,7 +161,9 @@ def file_mass_profile(meta: ShaftFields, parsed: ParsedCsv) -> ShaftFields:
         stations, each on the schema's ranges); its meaning is checked on store.
     """
     table = parsed.mass_profile
-    if table is None:
+    # Under 3 points the file fails on its EI points ("at least 3 measurements"): that error, not the
+    # table's "at least 2 stations", is the one to read first.
+    if table is None or len(parsed.position_mm) < MIN_MEASUREMENTS:
         return meta
     try:
         return meta.model_copy(update={"mass_profile": _MASS_PROFILE.validate_python(table)})

@@ -240,3 +240,12 @@ def test_the_export_of_an_inch_file_posts_back_to_its_own_shaft(api_client, lab_
                         files={"file": ("shifted.csv", shifted, "text/csv")})
     detail = only_error(r)
     assert "where this file's row 5 is at" in detail["msg"], detail
+
+
+def test_a_file_of_too_few_points_names_the_points_before_the_mass_table(api_client, lab_key, unchanged):
+    """Two rows with a mass column: the EI's "at least 3 measurements", not the table's "at least 2 items"."""
+    text = "position_mm,ei_nm2,mass_g_per_in\n125,30,2.0\n"
+    r = upload(api_client, lab_key, text)
+    assert r.status_code == 422, r.text
+    messages = " ".join(d["msg"] for d in r.json()["detail"])
+    assert "at least 3" in messages and "at least 2" not in messages, messages
