@@ -26,3 +26,21 @@ def create_shaft(api: httpx.Client, name: str, csv_name: str = "sample_profile.c
     r = api.post("/api/v1/shafts", json=body)
     assert r.status_code == 201, r.text
     return r.json()
+
+
+TRACKMAN_DRIVER = EXAMPLES / "launch_monitor" / "trackman_driver.csv"
+
+
+def fitted_player(api: httpx.Client, name: str, own_shaft_id: int, session_file: Path = TRACKMAN_DRIVER,
+                  club: str = "driver") -> tuple[dict, dict, dict]:
+    """A player with ``own_shaft_id``, a launch-monitor session imported from ``session_file`` and the
+    golfer fitted to it: ``(player, session, fit)`` as the API returns them."""
+    player = api.post("/api/v1/players", json={"name": name, "club": club, "shaft_id": own_shaft_id}).json()
+    with open(session_file, "rb") as f:
+        r = api.post(f"/api/v1/players/{player['id']}/sessions",
+                     files={"file": (session_file.name, f, "text/csv")}, data={"club": club})
+    assert r.status_code in (200, 201), r.text
+    session = r.json()
+    r = api.post(f"/api/v1/players/{player['id']}/sessions/{session['id']}/fit", json={}, timeout=240.0)
+    assert r.status_code in (200, 201), r.text
+    return player, session, r.json()

@@ -8,11 +8,10 @@ from __future__ import annotations
 
 import pytest
 
-from tests.browser.seed import EXAMPLES, create_shaft
+from tests.browser.seed import create_shaft, fitted_player
 
 pytestmark = pytest.mark.browser
 
-TRACKMAN = EXAMPLES / "launch_monitor" / "trackman_driver.csv"
 
 
 def _units(page, system: str) -> None:
@@ -36,17 +35,23 @@ def _inputs(page, ids: list[str]) -> dict[str, str]:
     return {i: page.input_value(f"#{i}") for i in ids}
 
 
+def _swing_page_with(page, live_server, name: str) -> tuple[dict, list[str]]:
+    """A new shaft, the page in fitter units, the Swing page open on it; the swing POSTs recorded."""
+    with live_server.api() as api:
+        shaft = create_shaft(api, name, "sample_profile.csv")
+    _units(page, "fitter")
+    swings = _record(page, "/simulations/swing")
+    page.goto(f"/#/swing?shaft={shaft['id']}")
+    page.wait_for_selector(f"#swing-shaft-a option[value='{shaft['id']}']", state="attached")
+    return shaft, swings
+
+
 SWING_INPUTS = ["swing-golfer", "swing-club", "swing-head-speed", "swing-tempo", "swing-torque",
                 "swing-impact_height_mm", "swing-air-temperature_c", "swing-air-wind_mph"]
 
 
 def test_a_unit_switch_keeps_the_swing_and_its_settings(page, live_server, shot):
-    with live_server.api() as api:
-        shaft = create_shaft(api, "Keep units swing", "sample_profile.csv")
-    _units(page, "fitter")
-    swings = _record(page, "/simulations/swing")
-    page.goto(f"/#/swing?shaft={shaft['id']}")
-    page.wait_for_selector(f"#swing-shaft-a option[value='{shaft['id']}']", state="attached")
+    shaft, swings = _swing_page_with(page, live_server, "Keep units swing")
     page.wait_for_selector("#swing-golfer option[value='amateur-14hcp']", state="attached")
     page.select_option("#swing-shaft-a", str(shaft["id"]))
     page.select_option("#swing-golfer", "custom")
@@ -113,16 +118,7 @@ def test_a_unit_switch_keeps_the_ranked_rack_and_its_filters(page, live_server, 
     with live_server.api() as api:
         own = create_shaft(api, "Keep units own", "reference_driver_s.csv", mass_g=57.31)
         create_shaft(api, "Keep units other", "sample_profile.csv", flex="X", mass_g=57.33)
-        player = api.post("/api/v1/players", json={"name": "Keep Units Player", "club": "driver",
-                                                   "shaft_id": own["id"]}).json()
-        with open(TRACKMAN, "rb") as f:
-            r = api.post(f"/api/v1/players/{player['id']}/sessions",
-                         files={"file": (TRACKMAN.name, f, "text/csv")}, data={"club": "driver"})
-        assert r.status_code in (200, 201), r.text
-        session = r.json()
-        r = api.post(f"/api/v1/players/{player['id']}/sessions/{session['id']}/fit", json={}, timeout=240.0)
-        assert r.status_code in (200, 201), r.text
-        fit = r.json()
+        player, session, fit = fitted_player(api, "Keep Units Player", own["id"])
     _units(page, "fitter")
     ranks = _record(page, "/rank")
     page.goto(f"/#/players/{player['id']}?session={session['id']}&fit={fit['id']}")
@@ -181,12 +177,7 @@ def test_a_unit_switch_keeps_the_ranked_rack_and_its_filters(page, live_server, 
 
 
 def test_a_unit_switch_while_the_swing_runs_shows_that_swing(page, live_server):
-    with live_server.api() as api:
-        shaft = create_shaft(api, "Keep units running", "sample_profile.csv")
-    _units(page, "fitter")
-    swings = _record(page, "/simulations/swing")
-    page.goto(f"/#/swing?shaft={shaft['id']}")
-    page.wait_for_selector(f"#swing-shaft-a option[value='{shaft['id']}']", state="attached")
+    shaft, swings = _swing_page_with(page, live_server, "Keep units running")
     page.select_option("#swing-shaft-a", str(shaft["id"]))
     page.click("#swing-run")
     page.wait_for_selector("#swing-results .loading")
@@ -201,11 +192,7 @@ def test_a_unit_switch_while_the_swing_runs_shows_that_swing(page, live_server):
 def test_leaving_the_page_forgets_what_it_kept(page, live_server):
     """Kept results are for a redraw of the page on screen: navigating away and back fetches afresh (a rack
     or a shaft may have changed meanwhile), so the swing is not shown again until it is run."""
-    with live_server.api() as api:
-        shaft = create_shaft(api, "Keep units leave", "sample_profile.csv")
-    _units(page, "fitter")
-    page.goto(f"/#/swing?shaft={shaft['id']}")
-    page.wait_for_selector(f"#swing-shaft-a option[value='{shaft['id']}']", state="attached")
+    shaft, _ = _swing_page_with(page, live_server, "Keep units leave")
     page.select_option("#swing-shaft-a", str(shaft["id"]))
     page.click("#swing-run")
     page.wait_for_selector("#swing-trajectory-chart[data-rendered]", timeout=120_000)

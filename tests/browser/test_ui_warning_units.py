@@ -5,11 +5,10 @@ from __future__ import annotations
 
 import pytest
 
-from tests.browser.seed import EXAMPLES, create_shaft
+from tests.browser.seed import create_shaft, fitted_player
 
 pytestmark = pytest.mark.browser
 
-TRACKMAN = EXAMPLES / "launch_monitor" / "trackman_driver.csv"
 LONGER_SI = "this shaft is 25.4 mm longer than the 1,143.0 mm shaft the golfer's drive was fitted on"
 LONGER_IN = "this shaft is 1.00 in longer than the 45.00 in shaft the golfer's drive was fitted on"
 
@@ -57,16 +56,7 @@ def test_the_ranked_tables_model_notes_follow_the_units(page, live_server, scree
     with live_server.api() as api:
         own = create_shaft(api, "Warning units own", "reference_driver_s.csv", mass_g=68.2)
         create_shaft(api, "Warning units long", "reference_driver_s.csv", mass_g=68.4, length_in=46.0)
-        player = api.post("/api/v1/players", json={"name": "Warning Units Player", "club": "driver",
-                                                   "shaft_id": own["id"]}).json()
-        with open(TRACKMAN, "rb") as f:
-            r = api.post(f"/api/v1/players/{player['id']}/sessions",
-                         files={"file": (TRACKMAN.name, f, "text/csv")}, data={"club": "driver"})
-        assert r.status_code in (200, 201), r.text
-        session = r.json()
-        r = api.post(f"/api/v1/players/{player['id']}/sessions/{session['id']}/fit", json={}, timeout=240.0)
-        assert r.status_code in (200, 201), r.text
-        fit = r.json()
+        player, session, fit = fitted_player(api, "Warning Units Player", own["id"])
     _units(page, "si")
     page.goto(f"/#/players/{player['id']}?session={session['id']}&fit={fit['id']}")
     page.wait_for_selector("#session-area[data-ready='true']", timeout=60_000)

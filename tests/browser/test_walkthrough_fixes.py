@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.browser.seed import EXAMPLES, create_shaft
+from tests.browser.seed import EXAMPLES, create_shaft, fitted_player
 
 pytestmark = pytest.mark.browser
 
@@ -63,16 +63,7 @@ def _player_with_fit(live_server) -> tuple[dict, dict, dict]:
         # 1 in shorter than the player's: it cannot be cut to length, so the model adds its warnings.
         create_shaft(api, "Walkthrough short S", "reference_driver_s.csv", mass_g=66.3, length_in=44.0)
         create_shaft(api, "Walkthrough long X", "sample_profile.csv", flex="X", mass_g=66.7, length_in=46.0)
-        player = api.post("/api/v1/players", json={"name": "Walkthrough Player", "club": "driver",
-                                                   "shaft_id": own["id"]}).json()
-        with open(TRACKMAN, "rb") as f:
-            r = api.post(f"/api/v1/players/{player['id']}/sessions",
-                         files={"file": (TRACKMAN.name, f, "text/csv")}, data={"club": "driver"})
-        assert r.status_code in (200, 201), r.text
-        session = r.json()
-        r = api.post(f"/api/v1/players/{player['id']}/sessions/{session['id']}/fit", json={}, timeout=240.0)
-        assert r.status_code in (200, 201), r.text
-        return player, session, r.json()
+        return fitted_player(api, "Walkthrough Player", own["id"])
 
 
 def test_players_fit_labels_import_and_rack_checks(page, live_server, shot, screenshots_dir, tmp_path):
