@@ -709,15 +709,16 @@ def length_adapted_drive(golfer: Golfer, length_mm: float, options: ShotOptions)
     to path the fit achieved with the own shaft at its length; arm rate, release and shape stay.
     Every shaft of this length then swings that one drive unchanged, so flex still changes the
     delivery as the physics says, and nothing is re-tuned per shaft.  The re-aim depends only on the
-    golfer, the length and the model options (resolution, grip, strike; the shaft's torque is taken at
-    the fit's default, not the candidate's), and is cached on them.
+    golfer, the length and the model options (resolution, grip, strike; the own shaft is swung with the
+    torsion it was fitted with, :func:`_own_torsion`, not the candidate's), and is cached on them.
 
     Within :data:`LENGTH_ADAPT_MM` of the own shaft's length, or for a golfer stored without its own
     shaft, the drive is returned as fitted (None).  Otherwise the dict holds ``re_aimed``: True with
     the lengths, ``drive_change`` per knob, the ``kept`` quantities and the ``swings`` taken; False with
-    the ``reason`` when no re-aim delivers every kept quantity within the fit's tolerance (the drive is
-    then returned as fitted: the tour 5- to 8-iron drives have their hold and release on their bounds,
-    and cannot take off the loft a shorter build adds beyond about 1 in).
+    the ``reason`` when the own shaft cannot be built to this length or no re-aim delivers every kept
+    quantity within the fit's tolerance (the drive is then returned as fitted: the tour 5- to 8-iron
+    drives have their hold and release on their bounds, and cannot take off the loft a shorter build
+    adds beyond about 1 in).
     """
     own = golfer.own_shaft
     if own is None or abs(length_mm - own.length_mm) <= LENGTH_ADAPT_MM:
@@ -730,14 +731,7 @@ def length_adapted_drive(golfer: Golfer, length_mm: float, options: ShotOptions)
     with _ADAPTED_LOCK:
         hit = _ADAPTED.get(key)
     if hit is None:  # computed outside the lock: two threads may both compute it, with the same result
-        try:
-            built = own.built_to_length(length_mm)
-        except ProfileError as exc:  # e.g. a cut that leaves fewer than 3 of the own shaft's measurements
-            hit = (golfer.drive, {"re_aimed": False, "own_shaft_length_in": own.length_mm / units.MM_PER_IN,
-                                  "length_in": length_mm / units.MM_PER_IN, "swings": 0,
-                                  "reason": f"the own shaft cannot be built to this length ({exc.reason})"})
-        else:
-            hit = _reaim(golfer, built, options)
+        hit = _reaim(golfer, length_mm, options)
         with _ADAPTED_LOCK:
             if len(_ADAPTED) >= _ADAPTED_MAX:
                 _ADAPTED.pop(next(iter(_ADAPTED)))
@@ -761,9 +755,14 @@ def _own_torsion(golfer: Golfer, options: ShotOptions) -> ShotOptions:
                                                   "torsion (ShotOptions)") from None
 
 
-def _reaim(golfer: Golfer, built: EIProfile, options: ShotOptions) -> tuple[RobotSwing, dict]:
+def _reaim(golfer: Golfer, length_mm: float, options: ShotOptions) -> tuple[RobotSwing, dict]:
     lengths = {"own_shaft_length_in": golfer.own_shaft.length_mm / units.MM_PER_IN,
-               "length_in": built.length_mm / units.MM_PER_IN}
+               "length_in": length_mm / units.MM_PER_IN}
+    try:
+        built = golfer.own_shaft.built_to_length(length_mm)
+    except ProfileError as exc:  # e.g. a cut that leaves fewer than 3 of the own shaft's measurements
+        return golfer.drive, {"re_aimed": False, **lengths, "swings": 0,
+                              "reason": f"the own shaft cannot be built to this length ({exc.reason})"}
     values = _aim_values(golfer)
     sw = _Swinger(built, club_setup(golfer.club), options, golfer.target, golfer.drive, knobs=_AIM_KNOBS,
                   values=values)
