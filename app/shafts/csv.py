@@ -395,14 +395,12 @@ def check_json_points(position_mm: list[float], ei_nm2: list[float], length_mm: 
 def write_ei_csv(position_mm: list[float], ei_nm2: list[float], mass_g_per_in: list[float] | None = None) -> str:
     """An EI profile as a CSV that :func:`parse_ei_csv` reads back (``position_mm,ei_nm2``), with a
     ``mass_g_per_in`` column when ``mass_g_per_in`` (g/in, one value per point) is given."""
+    columns = {"position_mm": position_mm, "ei_nm2": ei_nm2}
+    if mass_g_per_in is not None:
+        columns["mass_g_per_in"] = mass_g_per_in
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
-    if mass_g_per_in is None:
-        writer.writerow(["position_mm", "ei_nm2"])
-        for p, e in zip(position_mm, ei_nm2, strict=True):
-            writer.writerow([repr(float(p)), repr(float(e))])
-    else:
-        writer.writerow(["position_mm", "ei_nm2", "mass_g_per_in"])
-        for p, e, m in zip(position_mm, ei_nm2, mass_g_per_in, strict=True):
-            writer.writerow([repr(float(p)), repr(float(e)), repr(float(m))])
+    writer.writerow(columns)
+    for row in zip(*columns.values(), strict=True):
+        writer.writerow([repr(float(v)) for v in row])
     return out.getvalue()

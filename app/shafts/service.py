@@ -50,7 +50,6 @@ from app.shafts.csv import (
     check_json_points,
     check_points,
     locate_profile_error,
-    write_ei_csv,
 )
 from app.shafts.models import IdempotencyKey, MeasurementSet, Shaft, ShaftTag
 from app.shafts.schemas import (
@@ -633,15 +632,6 @@ def export_library_csv(session: Session, lab_id: int) -> str:
         row["tags"] = "|".join(row["tags"])
         writer.writerow(["" if row[c] is None else csv_safe_cell(row[c]) for c in LIBRARY_CSV_COLUMNS])
     return out.getvalue()
-
-
-def export_shaft_csv(session: Session, lab_id: int, shaft_id: int) -> str:
-    """The shaft's latest EI profile as ``position_mm,ei_nm2``, the format the upload reads back."""
-    get_shaft(session, lab_id, shaft_id)
-    m = latest_measurement(session, lab_id, shaft_id)
-    if m is None:
-        raise NotFoundError("measurement set of shaft", shaft_id)
-    return write_ei_csv(m.position_mm, m.ei_nm2)
 
 
 # --- idempotency -----------------------------------------------------------------------------
