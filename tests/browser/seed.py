@@ -44,3 +44,12 @@ def fitted_player(api: httpx.Client, name: str, own_shaft_id: int, session_file:
     r = api.post(f"/api/v1/players/{player['id']}/sessions/{session['id']}/fit", json={}, timeout=240.0)
     assert r.status_code in (200, 201), r.text
     return player, session, r.json()
+
+
+def run_ranking(page) -> int:
+    """Click the Players page's Rank button with the filters as set, wait for the ranked table, fail
+    with the page's own error if it shows one; the number of ranked rows."""
+    page.click("#rank-button")
+    page.wait_for_selector("#rank-table tbody tr, #rank-error", timeout=120_000)
+    assert not page.is_visible("#rank-error"), page.inner_text("#rank-error")
+    return page.locator("#rank-table tbody tr").count()

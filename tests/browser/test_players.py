@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.browser.seed import EXAMPLES, create_shaft
+from tests.browser.seed import EXAMPLES, create_shaft, run_ranking
 
 pytestmark = pytest.mark.browser
 
@@ -74,10 +74,7 @@ def test_import_fit_rank_and_report(page, live_server, shot, screenshots_dir, tm
 
     page.fill("#rank-mass-min", "61")
     page.fill("#rank-mass-max", "64")
-    page.click("#rank-button")
-    page.wait_for_selector("#rank-table tbody tr, #rank-error", timeout=120_000)
-    assert not page.is_visible("#rank-error"), page.inner_text("#rank-error")
-    assert page.locator("#rank-table tbody tr").count() == 3
+    assert run_ranking(page) == 3
     assert "current shaft" in page.inner_text("#rank-table")
     assert "cut 1.00 in at the butt to your length" in page.inner_text("#rank-table")
     assert "Source:" in page.inner_text("#rank-resolution")

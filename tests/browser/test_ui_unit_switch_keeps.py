@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.browser.seed import create_shaft, fitted_player
+from tests.browser.seed import create_shaft, fitted_player, run_ranking
 
 pytestmark = pytest.mark.browser
 
@@ -127,10 +127,7 @@ def test_a_unit_switch_keeps_the_ranked_rack_and_its_filters(page, live_server, 
     page.fill("#rank-mass-max", "57.34")
     page.fill("#rank-flex", "S, X")
     typed = _inputs(page, RANK_INPUTS)
-    page.click("#rank-button")
-    page.wait_for_selector("#rank-table tbody tr, #rank-error", timeout=120_000)
-    assert not page.is_visible("#rank-error"), page.inner_text("#rank-error")
-    assert page.locator("#rank-table tbody tr").count() == 2
+    assert run_ranking(page) == 2
     assert len(ranks) == 1
     page.wait_for_function("document.querySelector('#players-ei')?.data?.length >= 2")
     table_fitter = page.inner_text("#rank-table")

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.browser.seed import create_shaft, fitted_player
+from tests.browser.seed import create_shaft, fitted_player, run_ranking
 
 pytestmark = pytest.mark.browser
 
@@ -64,10 +64,7 @@ def test_the_ranked_tables_model_notes_follow_the_units(page, live_server, scree
     page.select_option("#rank-length", "as_measured")  # the long shaft swung uncut, at 46 in
     page.fill("#rank-mass-min", "0.0681")
     page.fill("#rank-mass-max", "0.0685")
-    page.click("#rank-button")
-    page.wait_for_selector("#rank-table tbody tr, #rank-error", timeout=120_000)
-    assert not page.is_visible("#rank-error"), page.inner_text("#rank-error")
-    assert page.locator("#rank-table tbody tr").count() == 2
+    assert run_ranking(page) == 2
     notes = page.inner_text("#rank-notes")
     assert f"{LONGER_SI}: the drive is re-aimed" in notes
     assert " in longer" not in notes and "45.00 in" not in notes

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.browser.seed import EXAMPLES, create_shaft, fitted_player
+from tests.browser.seed import EXAMPLES, create_shaft, fitted_player, run_ranking
 
 pytestmark = pytest.mark.browser
 
@@ -109,10 +109,7 @@ def test_players_fit_labels_import_and_rack_checks(page, live_server, shot, scre
     page.fill("#rank-mass-min", "66.1")
     page.fill("#rank-mass-max", "66.9")
     page.fill("#rank-launch-window", "9-15")
-    page.click("#rank-button")
-    page.wait_for_selector("#rank-table tbody tr, #rank-error", timeout=120_000)
-    assert not page.is_visible("#rank-error"), page.inner_text("#rank-error")
-    assert page.locator("#rank-table tbody tr").count() == 3
+    assert run_ranking(page) == 3
     # The table fits the 1280 px page: before, the differences beside each value and the model's
     # warnings in the last column pushed it ~300 px past the panel, rows hundreds of px tall.
     width, room = page.evaluate("(() => { const t = document.querySelector('#rank-table');"
